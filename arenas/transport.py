@@ -1,0 +1,172 @@
+"""The transport arena: floor, pickup spot, passage barrier, drop zone.
+
+The arena holds its layout as plain numbers or `composer.variation`
+distributions and redraws them in `regenerate(random_state)`, which the task
+calls from `initialize_episode_mjcf`: the same random state gives the same
+world, bit for bit.
+"""
+
+import dataclasses
+
+import numpy as np
+from dm_control import composer
+from dm_control.composer import variation
+from dm_control.composer.variation import distributions
+
+from entities.corridor import Corridor
+from entities.payloads import PAYLOAD_SHAPES
+
+# Paper, Table I: pickup location x_o and drop-zone location x_g.
+X_O_M = 2.0
+X_G_M = 5.0
+ARENA_X_RANGE_M = (-1.5, 7.5)
+ARENA_HALF_WIDTH_M = 3.0
+ARENA_WALL_HEIGHT_M = 3.5
+DROP_ZONE_RADIUS_M = 0.3
+FLOOR_RGBA = (0.55, 0.55, 0.55, 1.0)
+DROP_ZONE_RGBA = (0.1, 0.7, 0.2, 1.0)
+SIDE_WALL_RGBA = (0.75, 0.75, 0.72, 1.0)
+
+
+@dataclasses.dataclass(frozen=True)
+class WorldLayout:
+  """One world's parameters; fields may be numbers or variations."""
+  payload_shape: object = 'box'
+  corridor_width_m: object = 0.60
+  corridor_length_m: object = 0.80
+  corridor_x_m: object = 3.2  # The entrance.
+  corridor_centre_y_m: object = 0.0
+  pickup_x_m: object = X_O_M
+  pickup_y_m: object = 0.0
+  drop_x_m: object = X_G_M
+  drop_y_m: object = 0.0
+  payload_size_m: object = 0.2
+  payload_length_m: object = 0.3
+  payload_mass_kg: object = None  # None: the shape's default mass.
+  payload_friction: object = 0.9
+  payload_yaw_rad: object = 0.0
+
+  def draw(self, random_state):
+    """Every field evaluated once, in field order, from `random_state`."""
+    values = {}
+    for field in dataclasses.fields(self):
+      values[field.name] = variation.evaluate(
+          getattr(self, field.name), random_state=random_state)
+      if field.name == 'payload_shape':
+        values[field.name] = str(values[field.name])
+      elif values[field.name] is not None:
+        values[field.name] = float(values[field.name])
+    return WorldLayout(**values)
+
+  def as_dict(self):
+    return dataclasses.asdict(self)
+
+
+# Paper, Table I and II: payload at x_o, drop zone at x_g, a 0.60 m passage
+# for box and cylinder and 0.69 m for the sphere (set by the task).
+PAPER_LAYOUT = WorldLayout()
+
+
+def random_layout(shape):
+  """Distributions for the procedural tasks; `shape` None draws it too."""
+  u = distributions.Uniform
+  return WorldLayout(
+      payload_shape=(distributions.UniformChoice(PAYLOAD_SHAPES)
+                     if shape is None else shape),
+      corridor_width_m=u(0.62, 0.90),
+      corridor_length_m=u(0.4, 1.0),
+      corridor_x_m=u(3.0, 3.3),
+      corridor_centre_y_m=u(-0.4, 0.4),
+      pickup_x_m=u(X_O_M - 0.25, X_O_M + 0.25),
+      pickup_y_m=u(-0.25, 0.25),
+      drop_x_m=u(X_G_M - 0.2, X_G_M + 0.3),
+      drop_y_m=u(-0.3, 0.3),
+      payload_size_m=u(0.15, 0.24),
+      payload_length_m=u(0.24, 0.36),
+      payload_mass_kg=u(0.2, 0.5),
+      payload_friction=u(0.6, 1.0),
+      payload_yaw_rad=u(-0.5, 0.5))
+
+
+class TransportArena(composer.Arena):
+  """A walled hall cut in two by a barrier with one corridor through it."""
+
+  def _build(self, layout=PAPER_LAYOUT, name='transport_arena'):
+    super()._build(name=name)
+    self._layout = layout
+    root = self._mjcf_root
+    root.visual.headlight.ambient = (0.4, 0.4, 0.4)
+    root.visual.headlight.diffuse = (0.5, 0.5, 0.5)
+    root.visual.map.znear = 0.01
+    root.worldbody.add('light', name='sun', directional=True,
+                       pos=(2.5, 0, 6), dir=(0.2, 0.1, -1),
+                       diffuse=(0.5, 0.5, 0.5), castshadow=True)
+    x_lo, x_hi = ARENA_X_RANGE_M
+    half_length = (x_hi - x_lo) / 2
+    centre_x = (x_hi + x_lo) / 2
+    self._floor = root.worldbody.add(
+        'geom', name='floor', type='plane',
+        size=(half_length, ARENA_HALF_WIDTH_M, 0.1), pos=(centre_x, 0, 0),
+        rgba=FLOOR_RGBA)
+    wall_half_height = ARENA_WALL_HEIGHT_M / 2
+    for name_, pos, size in (
+        ('wall_north', (centre_x, ARENA_HALF_WIDTH_M + 0.05, wall_half_height),
+         (half_length, 0.05, wall_half_height)),
+        ('wall_south', (centre_x, -ARENA_HALF_WIDTH_M - 0.05, wall_half_height),
+         (half_length, 0.05, wall_half_height)),
+        ('wall_west', (x_lo - 0.05, 0, wall_half_height),
+         (0.05, ARENA_HALF_WIDTH_M, wall_half_height)),
+        ('wall_east', (x_hi + 0.05, 0, wall_half_height),
+         (0.05, ARENA_HALF_WIDTH_M, wall_half_height))):
+      root.worldbody.add('geom', name=name_, type='box', pos=pos, size=size,
+                         rgba=SIDE_WALL_RGBA)
+    # A flat marking, not an obstacle: it has no collisions.
+    self._drop_zone = root.worldbody.add(
+        'geom', name='drop_zone', type='cylinder',
+        size=(DROP_ZONE_RADIUS_M, 0.001), rgba=DROP_ZONE_RGBA,
+        contype=0, conaffinity=0)
+    # Overview for figures: from the south wall, looking across the hall.
+    root.worldbody.add('camera', name='overview', pos=(2.5, -2.9, 3.3),
+                       xyaxes=(1, 0, 0, 0, 0.75, 0.66), fovy=75)
+    self._corridor = Corridor(width_m=0.6, length_m=0.8, entrance_x_m=3.2,
+                              arena_half_width_m=ARENA_HALF_WIDTH_M)
+    self.attach(self._corridor)
+    self._current = None
+    self.apply(layout.draw(np.random.RandomState(0)))
+
+  def regenerate(self, random_state):
+    """Draws a new world from the layout and rewrites the geometry."""
+    self.apply(self._layout.draw(random_state))
+
+  def apply(self, drawn):
+    """Rewrites the geometry for a layout of plain numbers."""
+    self._corridor.set_geometry(drawn.corridor_width_m,
+                                drawn.corridor_length_m, drawn.corridor_x_m,
+                                drawn.corridor_centre_y_m)
+    self._drop_zone.pos = (drawn.drop_x_m, drawn.drop_y_m, 0.001)
+    self._current = drawn
+
+  @property
+  def current(self):
+    """The world drawn for this episode, as plain numbers."""
+    return self._current
+
+  @property
+  def layout(self):
+    return self._layout
+
+  @property
+  def corridor(self):
+    return self._corridor
+
+  @property
+  def floor(self):
+    return self._floor
+
+  @property
+  def drop_zone(self):
+    return self._drop_zone
+
+  @property
+  def drop_zone_radius_m(self):
+    return DROP_ZONE_RADIUS_M

@@ -1,0 +1,7 @@
+"""morph-tasks: a vision-guided morphing quadcopter carrying payloads."""
+
+from entities import rendering as _rendering  # Must run before dm_control loads.
+
+from morph_tasks.registry import ALL, TAGS, load
+
+__all__ = ['ALL', 'TAGS', 'load']

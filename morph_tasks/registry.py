@@ -1,0 +1,186 @@
+"""The task registry: names, tags, and `load(name, seed, **overrides)`.
+
+Overrides are checked before anything is built; a bad one raises a
+ValueError that names it and its allowed range.
+"""
+
+import dataclasses
+import numbers
+
+import numpy as np
+from dm_control import composer
+from dm_control.composer.variation import distributions
+
+from arenas.transport import PAPER_LAYOUT, random_layout
+from entities import quadcopter
+from entities.payloads import PAYLOAD_SHAPES
+from morph_tasks.transport import Transport
+
+# Paper, Table II: the narrowest corridor passed, per payload.
+PAPER_CORRIDOR_WIDTH_M = {'box': 0.60, 'cylinder': 0.60, 'sphere': 0.69}
+
+# The rotor frame cannot fold: no corridor may be narrower than it.
+CLOSED_FRAME_WIDTH_M = 2 * (quadcopter.ROTOR_OFFSET_M
+                            + quadcopter.ROTOR_RADIUS_M)
+# Inner span of the open cage: the largest payload the members can surround.
+OPEN_CAGE_SPAN_M = 2 * (
+    quadcopter.HIP_RADIUS_M
+    + quadcopter.PROXIMAL_LENGTH_M * np.sin(quadcopter.PROXIMAL_OPEN_ANGLE_RAD)
+    + quadcopter.DISTAL_LENGTH_M * np.sin(quadcopter.DISTAL_OPEN_ANGLE_RAD)
+    - quadcopter.TIP_RADIUS_M)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Range:
+  low: float
+  high: float
+  low_inclusive: bool = True
+  unit: str = ''
+
+  def contains(self, value):
+    above = value >= self.low if self.low_inclusive else value > self.low
+    return above and value <= self.high
+
+  def __str__(self):
+    bracket = '[' if self.low_inclusive else '('
+    return f'{bracket}{self.low:g}, {self.high:g}]{self.unit}'
+
+
+# Override name -> (layout fields, allowed range of each component).
+OVERRIDES = {
+    'payload_size': (('payload_size_m',),
+                     (_Range(0.05, round(OPEN_CAGE_SPAN_M, 3), unit=' m'),)),
+    'payload_length': (('payload_length_m',), (_Range(0.05, 0.8, unit=' m'),)),
+    'payload_mass': (('payload_mass_kg',),
+                     (_Range(0.0, 2.0, low_inclusive=False, unit=' kg'),)),
+    'payload_friction': (('payload_friction',), (_Range(0.05, 2.0),)),
+    'pickup_xy': (('pickup_x_m', 'pickup_y_m'),
+                  (_Range(1.0, 3.0, unit=' m'), _Range(-2.5, 2.5, unit=' m'))),
+    'drop_xy': (('drop_x_m', 'drop_y_m'),
+                (_Range(3.5, 7.0, unit=' m'), _Range(-2.5, 2.5, unit=' m'))),
+    'corridor_width': (('corridor_width_m',),
+                       (_Range(round(CLOSED_FRAME_WIDTH_M, 3), 2.5,
+                               low_inclusive=False, unit=' m'),)),
+    'corridor_length': (('corridor_length_m',), (_Range(0.1, 2.0, unit=' m'),)),
+    'corridor_x': (('corridor_x_m',), (_Range(2.5, 4.5, unit=' m'),)),
+}
+# Keep this much floor between the payload, the barrier and the drop zone.
+MIN_GAP_TO_BARRIER_M = 0.4
+
+
+def _check_number(name, value, allowed):
+  if isinstance(value, bool) or not isinstance(value, numbers.Real):
+    raise ValueError(f'override {name}={value!r} must be a number in {allowed}')
+  if not allowed.contains(float(value)):
+    raise ValueError(f'override {name}={value!r} is out of range: allowed '
+                     f'{allowed}')
+  return float(value)
+
+
+def apply_overrides(layout, **overrides):
+  """The layout with the overrides in place; raises ValueError on bad ones."""
+  changes = {}
+  for name, value in overrides.items():
+    if name not in OVERRIDES:
+      raise ValueError(f'unknown override {name!r}; known: '
+                       f'{", ".join(sorted(OVERRIDES))}')
+    fields, ranges = OVERRIDES[name]
+    if len(fields) == 1:
+      changes[fields[0]] = _check_number(name, value, ranges[0])
+      continue
+    try:
+      components = tuple(value)
+    except TypeError:
+      components = ()
+    if len(components) != len(fields):
+      raise ValueError(f'override {name}={value!r} must be a pair (x, y) with '
+                       f'x in {ranges[0]} and y in {ranges[1]}')
+    for field, component, allowed in zip(fields, components, ranges):
+      changes[field] = _check_number(f'{name}[{fields.index(field)}]',
+                                     component, allowed)
+  layout = dataclasses.replace(layout, **changes)
+  _check_consistent(layout)
+  return layout
+
+
+def _bounds(value):
+  if isinstance(value, distributions.Uniform):
+    return float(value.low), float(value.high)
+  return float(value), float(value)
+
+
+def _check_consistent(layout):
+  """Cross-checks: pickup before the barrier, drop zone after it."""
+  pickup_hi = _bounds(layout.pickup_x_m)[1] + _bounds(layout.payload_size_m)[1]
+  entrance_lo, entrance_hi = _bounds(layout.corridor_x_m)
+  exit_hi = entrance_hi + _bounds(layout.corridor_length_m)[1]
+  drop_lo = _bounds(layout.drop_x_m)[0]
+  if pickup_hi + MIN_GAP_TO_BARRIER_M > entrance_lo:
+    raise ValueError(
+        f'the pickup spot (x up to {pickup_hi:.2f} m with the payload) must '
+        f'lie at least {MIN_GAP_TO_BARRIER_M} m before the corridor entrance '
+        f'(x from {entrance_lo:.2f} m)')
+  if exit_hi + MIN_GAP_TO_BARRIER_M > drop_lo:
+    raise ValueError(
+        f'the drop zone (x from {drop_lo:.2f} m) must lie at least '
+        f'{MIN_GAP_TO_BARRIER_M} m after the corridor exit (x up to '
+        f'{exit_hi:.2f} m)')
+
+
+def _paper_layout(shape):
+  return dataclasses.replace(
+      PAPER_LAYOUT, payload_shape=shape,
+      corridor_width_m=PAPER_CORRIDOR_WIDTH_M[shape])
+
+
+# name -> (layout factory, tags).
+_TASKS = {}
+for _shape in PAYLOAD_SHAPES:
+  _TASKS[f'paper_{_shape}'] = (
+      lambda shape=_shape: _paper_layout(shape), ('paper', _shape))
+for _shape in PAYLOAD_SHAPES:
+  _TASKS[f'random_{_shape}'] = (
+      lambda shape=_shape: random_layout(shape), ('procedural', _shape))
+_TASKS['random_any'] = (lambda: random_layout(None), ('procedural', 'any'))
+
+ALL = tuple(_TASKS)
+TAGS = tuple(sorted({tag for _, tags in _TASKS.values() for tag in tags}))
+
+
+def names_for(name_or_tag):
+  """Task names for a task name or a tag; raises ValueError if neither."""
+  if name_or_tag in _TASKS:
+    return (name_or_tag,)
+  names = tuple(name for name, (_, tags) in _TASKS.items()
+                if name_or_tag in tags)
+  if not names:
+    raise ValueError(f'no task or tag named {name_or_tag!r}; tasks: '
+                     f'{", ".join(ALL)}; tags: {", ".join(TAGS)}')
+  return names
+
+
+def layout_for(name, **overrides):
+  """The world layout of a task with the overrides applied (validated)."""
+  if name not in _TASKS:
+    raise ValueError(f'unknown task {name!r}; known tasks: {", ".join(ALL)}')
+  factory, _ = _TASKS[name]
+  return apply_overrides(factory(), **overrides)
+
+
+def load(name, seed=None, **overrides):
+  """Builds the environment of a registered task.
+
+  Args:
+    name: one of `ALL`.
+    seed: seed of the environment's random state (None: fresh entropy).
+    **overrides: world parameters to fix, see `OVERRIDES`.
+
+  Returns:
+    A `composer.Environment`.
+  """
+  layout = layout_for(name, **overrides)
+  task = Transport(layout=layout)
+  return composer.Environment(
+      task, time_limit=task.time_limit_s, random_state=seed,
+      raise_exception_on_physics_error=False,
+      strip_singleton_obs_buffer_dim=True)

@@ -1,0 +1,390 @@
+"""The transport task: pick a payload up, carry it through the passage, drop it.
+
+Everything this task judges comes from the simulator's ground truth: the
+vehicle's centre of mass, its tips, the payload and their contacts. The
+agent's beliefs never enter here (SPEC.md section 5).
+"""
+
+import dataclasses
+
+import mujoco
+import numpy as np
+from dm_control import composer
+from dm_control.composer.observation import observable
+
+from arenas.transport import TransportArena
+from entities.payloads import DEFAULT_MASS_KG, Payload
+from entities.quadcopter import MorphingQuadcopter
+
+PHYSICS_TIMESTEP_S = 0.002
+CONTROL_TIMESTEP_S = 0.02
+TIME_LIMIT_S = 60.0
+# Paper, Table I: the mission should finish within 45 s.
+PAPER_MISSION_DURATION_S = 45.0
+MAX_TILT_RAD = np.deg2rad(60.0)
+LIFTED_CLEARANCE_M = 0.05  # Payload this far above its resting height.
+AT_REST_SPEED_M_S = 0.05
+EXIT_DISTANCE_M = 0.6  # Vehicle this far (horizontally) from the dropped payload.
+EXIT_MAX_TILT_RAD = np.deg2rad(20.0)
+EXIT_MIN_ALTITUDE_M = 0.3
+EXIT_MAX_SPEED_M_S = 1.0
+VEHICLE_START_XY_M = (0.0, 0.0)
+_DIVERGENCE_WARNINGS = np.array([int(mujoco.mjtWarning.mjWARN_BADQACC),
+                                 int(mujoco.mjtWarning.mjWARN_BADQPOS)])
+WALL_CLEARANCE_HORIZON_M = 0.6  # Measure clearance only this close to the walls.
+
+
+@dataclasses.dataclass
+class Progress:
+  """Ground-truth mission progress.
+
+  Each flag latches once reached, except `at_rest_in_zone`, which holds only
+  while the payload lies still inside the zone.
+  """
+  lifted: bool = False
+  in_passage: bool = False
+  through_passage: bool = False
+  released: bool = False
+  at_rest_in_zone: bool = False
+  exited: bool = False
+  crashed: bool = False
+  failure_reason: str = None
+  success_time_s: float = None
+
+  @property
+  def flags(self):
+    return (self.lifted, self.in_passage, self.through_passage,
+            self.released, self.at_rest_in_zone, self.exited)
+
+  @property
+  def stage(self):
+    """Index of the first stage not yet reached (len(flags) when done)."""
+    return next((i for i, flag in enumerate(self.flags) if not flag),
+                len(self.flags))
+
+
+class Transport(composer.Task):
+  """Carry a payload from the pickup spot through the passage to the zone."""
+
+  def __init__(self, layout, time_limit_s=TIME_LIMIT_S,
+               physics_timestep_s=PHYSICS_TIMESTEP_S,
+               control_timestep_s=CONTROL_TIMESTEP_S):
+    self._arena = TransportArena(layout=layout)
+    self._vehicle = MorphingQuadcopter()
+    self._payload = Payload(shape=self._arena.current.payload_shape)
+    self._arena.add_free_entity(self._vehicle)
+    self._arena.add_free_entity(self._payload)
+    self._time_limit_s = time_limit_s
+    self.set_timesteps(control_timestep=control_timestep_s,
+                       physics_timestep=physics_timestep_s)
+    self._calibration = self._vehicle.calibration()
+    self._standing_height_m = self._standing_height()
+
+    for obs in self._vehicle.observables.proprioception:
+      obs.enabled = True
+    for obs in self._vehicle.observables.vision:
+      obs.enabled = True
+    self._task_observables = {
+        'mission_time': observable.Generic(lambda physics: np.array(
+            [physics.data.time]))}
+    self._task_observables['mission_time'].enabled = True
+    self._progress = Progress()
+    self._log = None
+
+  def _standing_height(self):
+    """Hub height at which the open members just touch the floor."""
+    c = self._calibration
+    tip_depth = (-c.hip_height_m
+                 + c.proximal_length_m * np.cos(c.proximal_open_angle_rad)
+                 + c.distal_length_m * np.cos(c.distal_open_angle_rad))
+    return tip_depth + c.tip_radius_m + 1e-3
+
+  # -- Composition ----------------------------------------------------------
+
+  @property
+  def root_entity(self):
+    return self._arena
+
+  @property
+  def arena(self):
+    return self._arena
+
+  @property
+  def vehicle(self):
+    return self._vehicle
+
+  @property
+  def payload(self):
+    return self._payload
+
+  @property
+  def calibration(self):
+    return self._calibration
+
+  @property
+  def time_limit_s(self):
+    return self._time_limit_s
+
+  @property
+  def task_observables(self):
+    return self._task_observables
+
+  @property
+  def world(self):
+    """This episode's world parameters, as plain numbers."""
+    return self._arena.current
+
+  @property
+  def progress(self):
+    return self._progress
+
+  @property
+  def log(self):
+    """Per-control-step ground truth of the episode so far."""
+    return self._log
+
+  # -- Episode --------------------------------------------------------------
+
+  def initialize_episode_mjcf(self, random_state):
+    self._arena.regenerate(random_state)
+    world = self._arena.current
+    self._payload.set_parameters(
+        shape=world.payload_shape, size_m=world.payload_size_m, length_m=world.payload_length_m,
+        mass_kg=(world.payload_mass_kg if world.payload_mass_kg is not None
+                 else DEFAULT_MASS_KG[world.payload_shape]),
+        friction=world.payload_friction)
+
+  def initialize_episode(self, physics, random_state):
+    world = self._arena.current
+    self._vehicle.set_pose(
+        physics, position=(*VEHICLE_START_XY_M, self._standing_height_m),
+        quaternion=(1.0, 0.0, 0.0, 0.0))
+    self._vehicle.set_velocity(physics, velocity=np.zeros(3),
+                               angular_velocity=np.zeros(3))
+    physics.bind(self._vehicle.joints).qpos = 0.0
+    half_yaw = world.payload_yaw_rad / 2
+    self._payload.set_pose(
+        physics,
+        # A hair above the floor, so it settles instead of starting in contact.
+        position=(world.pickup_x_m, world.pickup_y_m,
+                  self._payload.resting_height_m + 1e-3),
+        quaternion=(np.cos(half_yaw), 0.0, 0.0, np.sin(half_yaw)))
+    self._payload.set_velocity(physics, velocity=np.zeros(3),
+                               angular_velocity=np.zeros(3))
+    self._bind(physics)
+    self._progress = Progress()
+    self._log = _EpisodeLog()
+    self._wall_touching = False
+    self._wall_contacts = 0
+    self._min_wall_clearance_m = np.inf
+
+  def _bind(self, physics):
+    """Binds what the hooks read, once per episode."""
+    model = physics.model
+    self._vehicle_body = physics.bind(self._vehicle.body)
+    self._tip_points = physics.bind(self._vehicle.tip_points)
+    self._payload_geom = physics.bind(self._payload.geom)
+    self._vehicle_geom_ids = np.array([
+        model.name2id(g.full_identifier, 'geom')
+        for g in self._vehicle.mjcf_model.find_all('geom')])
+    self._hull_geom_ids = np.array([
+        model.name2id(g.full_identifier, 'geom')
+        for g in self._vehicle.mjcf_model.find_all('geom')
+        if not g.name.startswith(('proximal', 'distal', 'tip'))])
+    self._tip_geom_ids = np.array([
+        model.name2id(g.full_identifier, 'geom')
+        for g in self._vehicle.mjcf_model.find_all('geom')
+        if g.name.startswith(('distal', 'tip', 'proximal'))])
+    self._payload_geom_id = int(self._payload_geom.element_id)
+    self._wall_geom_ids = np.array([
+        model.name2id(w.full_identifier, 'geom')
+        for w in self._arena.corridor.walls])
+    self._floor_geom_id = model.name2id(
+        self._arena.floor.full_identifier, 'geom')
+    self._mover_geom_ids = np.append(self._vehicle_geom_ids,
+                                     self._payload_geom_id)
+    self._geom_distance_fromto = np.zeros(6)
+
+  # -- Hooks ----------------------------------------------------------------
+
+  def after_substep(self, physics, random_state):
+    # Count every onset of wall contact, which a control-rate check could
+    # miss; vectorised so the hook stays cheap.
+    ncon = physics.data.ncon
+    touching = False
+    if ncon:
+      contact = physics.data.contact
+      g1, g2 = contact.geom1[:ncon], contact.geom2[:ncon]
+      touching = bool(np.any(
+          (np.isin(g1, self._wall_geom_ids) & np.isin(g2, self._mover_geom_ids))
+          | (np.isin(g2, self._wall_geom_ids)
+             & np.isin(g1, self._mover_geom_ids))))
+    if touching and not self._wall_touching:
+      self._wall_contacts += 1
+    self._wall_touching = touching
+
+  def after_step(self, physics, random_state):
+    data = physics.data
+    com = self._vehicle_body.subtree_com.copy()
+    xmat = self._vehicle_body.xmat.reshape(3, 3)
+    tilt = float(np.arccos(np.clip(xmat[2, 2], -1.0, 1.0)))
+    tips = self._tip_points.xpos.copy()
+    payload_pos = self._payload_geom.xpos.copy()
+    payload_vel = self._payload_velocity(physics)
+    contacts = self._contact_summary(physics)
+    self._update_wall_clearance(physics, com)
+    self._log.append(time_s=float(data.time), com=com, tilt=tilt, tips=tips,
+                     payload=payload_pos,
+                     payload_held=contacts['payload_vehicle'])
+    self._update_progress(physics, com, tilt, payload_pos, payload_vel,
+                          contacts)
+
+  def _payload_velocity(self, physics):
+    vel = np.zeros(6)
+    mujoco.mj_objectVelocity(physics.model.ptr, physics.data.ptr,
+                             mujoco.mjtObj.mjOBJ_GEOM, self._payload_geom_id,
+                             vel, 0)
+    return vel[3:]
+
+  def _contact_summary(self, physics):
+    ncon = physics.data.ncon
+    contact = physics.data.contact
+    g1, g2 = contact.geom1[:ncon], contact.geom2[:ncon]
+    floor = self._floor_geom_id
+    payload = self._payload_geom_id
+
+    def any_pair(a_ids, b_ids):
+      return bool(np.any((np.isin(g1, a_ids) & np.isin(g2, b_ids))
+                         | (np.isin(g2, a_ids) & np.isin(g1, b_ids))))
+
+    return dict(
+        payload_floor=any_pair([payload], [floor]),
+        payload_vehicle=any_pair([payload], self._vehicle_geom_ids),
+        hull_floor=any_pair(self._hull_geom_ids, [floor]))
+
+  def _update_wall_clearance(self, physics, com):
+    corridor = self._arena.corridor
+    if not (corridor.entrance_x_m - WALL_CLEARANCE_HORIZON_M < com[0]
+            < corridor.exit_x_m + WALL_CLEARANCE_HORIZON_M):
+      return
+    for wall in self._wall_geom_ids:
+      for geom in self._mover_geom_ids:
+        distance = mujoco.mj_geomDistance(
+            physics.model.ptr, physics.data.ptr, int(wall), int(geom),
+            WALL_CLEARANCE_HORIZON_M, self._geom_distance_fromto)
+        self._min_wall_clearance_m = min(self._min_wall_clearance_m, distance)
+
+  def _update_progress(self, physics, com, tilt, payload_pos, payload_vel,
+                       contacts):
+    progress, world = self._progress, self._arena.current
+    corridor = self._arena.corridor
+    time_s = float(physics.data.time)
+    if progress.crashed or progress.success_time_s is not None:
+      return
+    if not np.all(np.isfinite(physics.data.qpos)) or np.any(
+        physics.data.warning.number[_DIVERGENCE_WARNINGS]):
+      progress.crashed, progress.failure_reason = True, 'physics_error'
+      return
+    if tilt > MAX_TILT_RAD:
+      progress.crashed, progress.failure_reason = True, 'crash_tilt'
+      return
+    if contacts['hull_floor']:
+      progress.crashed, progress.failure_reason = True, 'crash_floor'
+      return
+
+    resting = self._payload.resting_height_m
+    airborne = (payload_pos[2] > resting + LIFTED_CLEARANCE_M
+                and not contacts['payload_floor'])
+    if airborne and contacts['payload_vehicle']:
+      progress.lifted = True
+    inside_x = corridor.entrance_x_m <= payload_pos[0] <= corridor.exit_x_m
+    if progress.lifted and inside_x and airborne:
+      progress.in_passage = True
+    if progress.in_passage and payload_pos[0] > corridor.exit_x_m:
+      progress.through_passage = True
+    if progress.through_passage and not contacts['payload_vehicle']:
+      progress.released = True
+    in_zone = np.hypot(payload_pos[0] - world.drop_x_m,
+                       payload_pos[1] - world.drop_y_m) <= (
+                           self._arena.drop_zone_radius_m)
+    at_rest = (np.linalg.norm(payload_vel) < AT_REST_SPEED_M_S
+               and contacts['payload_floor']
+               and not contacts['payload_vehicle'])
+    progress.at_rest_in_zone = bool(progress.released and in_zone and at_rest)
+    if progress.at_rest_in_zone:
+      away = np.hypot(com[0] - payload_pos[0],
+                      com[1] - payload_pos[1]) > EXIT_DISTANCE_M
+      stable = (tilt < EXIT_MAX_TILT_RAD and com[2] > EXIT_MIN_ALTITUDE_M
+                and np.linalg.norm(self._vehicle_body.cvel[3:])
+                < EXIT_MAX_SPEED_M_S)
+      if away and stable:
+        progress.exited = True
+        progress.success_time_s = time_s
+
+  # -- dm_env ---------------------------------------------------------------
+
+  def get_reward(self, physics):
+    """Stage reached plus progress toward the next one, scaled to [0, 1]."""
+    progress = self._progress
+    if progress.crashed:
+      return 0.0
+    stage, n_stages = progress.stage, len(progress.flags)
+    if stage == n_stages:
+      return 1.0
+    return float((stage + self._shaping(stage)) / n_stages)
+
+  def _shaping(self, stage):
+    """Progress in [0, 1) within a stage, from distances in the world."""
+    log, world = self._log, self._arena.current
+    com, payload = log.last('com'), log.last('payload')
+    if stage == 0:  # Bring the vehicle over the payload.
+      return 0.9 * np.exp(-np.linalg.norm(com[:2] - payload[:2]))
+    if stage in (1, 2):  # Carry it toward and through the corridor.
+      target = self._arena.corridor.exit_x_m
+      return 0.9 * np.exp(-max(0.0, target - payload[0]))
+    if stage in (3, 4):  # Put it into the zone.
+      return 0.9 * np.exp(-np.hypot(payload[0] - world.drop_x_m,
+                                    payload[1] - world.drop_y_m))
+    return 0.9 * min(1.0, np.hypot(*(com[:2] - payload[:2])) / EXIT_DISTANCE_M)
+
+  def should_terminate_episode(self, physics):
+    return self._progress.crashed or self._progress.exited
+
+  def get_discount(self, physics):
+    return 0.0 if self._progress.crashed else 1.0
+
+  # -- Ground truth for the metrics ----------------------------------------
+
+  @property
+  def wall_contacts(self):
+    return self._wall_contacts
+
+  @property
+  def min_wall_clearance_m(self):
+    return (None if not np.isfinite(self._min_wall_clearance_m)
+            else float(self._min_wall_clearance_m))
+
+
+class _EpisodeLog:
+  """Append-only per-step arrays of ground truth."""
+
+  def __init__(self):
+    self._columns = {}
+
+  def append(self, **values):
+    for key, value in values.items():
+      self._columns.setdefault(key, []).append(value)
+
+  def last(self, key):
+    column = self._columns.get(key)
+    return column[-1] if column else None
+
+  def __len__(self):
+    column = self._columns.get('time_s')
+    return len(column) if column else 0
+
+  def array(self, key):
+    return np.asarray(self._columns.get(key, []))
+
+  def keys(self):
+    return self._columns.keys()
