@@ -186,12 +186,15 @@ class MorphingQuadcopter(composer.Entity):
   def _build(self, name='quadcopter'):
     root = mjcf.RootElement(model=name)
     self._mjcf_root = root
-    # Angles in MJCF are in degrees (dm_control's compiler default), so the
-    # joint ranges and spring references are converted from radians below.
+    # Radians, as composer's arenas use: attaching does not convert angles.
+    root.compiler.angle = 'radian'
     root.default.geom.contype = 1
     root.default.geom.conaffinity = 1
     root.default.joint.damping = JOINT_DAMPING_NMS_PER_RAD
     root.default.joint.armature = 0.002
+    # Stiff joint stops (time constant of two physics steps): the servo pulls
+    # the members hard into them when fully closed.
+    root.default.joint.solreflimit = (0.004, 1.0)
     # Sites mark sensors and thrust points; group 4 keeps them out of images.
     root.default.site.group = 4
 
@@ -297,8 +300,8 @@ class MorphingQuadcopter(composer.Entity):
     # Positive rotation about local +y swings the link inward and under.
     self._hips.append(proximal.add(
         'joint', name=f'hip_{index}', type='hinge', axis=(0, 1, 0),
-        range=np.rad2deg(HIP_RANGE_RAD), limited=True,
-        stiffness=HIP_STIFFNESS_NM_PER_RAD, springref=-np.rad2deg(SPRING_PRELOAD_RAD)))
+        range=HIP_RANGE_RAD, limited=True,
+        stiffness=HIP_STIFFNESS_NM_PER_RAD, springref=-SPRING_PRELOAD_RAD))
     knee_pos = PROXIMAL_LENGTH_M * np.array(
         [np.sin(PROXIMAL_OPEN_ANGLE_RAD), 0, -np.cos(PROXIMAL_OPEN_ANGLE_RAD)])
     proximal.add('geom', name=f'proximal_{index}', type='capsule',
@@ -307,8 +310,8 @@ class MorphingQuadcopter(composer.Entity):
     distal = proximal.add('body', name=f'distal_{index}', pos=knee_pos)
     self._knees.append(distal.add(
         'joint', name=f'knee_{index}', type='hinge', axis=(0, 1, 0),
-        range=np.rad2deg(KNEE_RANGE_RAD), limited=True,
-        stiffness=KNEE_STIFFNESS_NM_PER_RAD, springref=-np.rad2deg(SPRING_PRELOAD_RAD)))
+        range=KNEE_RANGE_RAD, limited=True,
+        stiffness=KNEE_STIFFNESS_NM_PER_RAD, springref=-SPRING_PRELOAD_RAD))
     tip_pos = DISTAL_LENGTH_M * np.array(
         [np.sin(DISTAL_OPEN_ANGLE_RAD), 0, -np.cos(DISTAL_OPEN_ANGLE_RAD)])
     distal.add('geom', name=f'distal_{index}', type='capsule', size=(0.01,),
