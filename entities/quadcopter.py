@@ -12,6 +12,7 @@ Units: metres, kilograms, newtons, radians.
 """
 
 import dataclasses
+import functools
 
 import mujoco
 import numpy as np
@@ -120,6 +121,29 @@ class VehicleCalibration:
   frame_half_width_m: float
   down_camera: CameraCalibration
   front_camera: CameraCalibration
+  # Bench measurement of the members closing in free air: for each morph
+  # command, the steady tip radius about the body axis and the tips' depth
+  # below the hub centre (m).
+  closing_theta_rad: tuple
+  closing_tip_radius_m: tuple
+  closing_tip_depth_m: tuple
+  morph_servo_kp: float
+  morph_servo_max_force: float
+
+  def tip_radius_at(self, theta_rad):
+    return float(np.interp(theta_rad, self.closing_theta_rad,
+                           self.closing_tip_radius_m))
+
+  def tip_depth_at(self, theta_rad):
+    return float(np.interp(theta_rad, self.closing_theta_rad,
+                           self.closing_tip_depth_m))
+
+  def theta_for_tip_radius(self, radius_m):
+    """The command whose free-air tip radius is `radius_m` (monotone curve)."""
+    radii = np.asarray(self.closing_tip_radius_m)
+    thetas = np.asarray(self.closing_theta_rad)
+    # np.interp needs increasing x; the radius falls as theta grows.
+    return float(np.interp(radius_m, radii[::-1], thetas[::-1]))
 
 
 def _pinhole(fovy_deg, width_px, height_px):
@@ -170,6 +194,29 @@ def _composite_inertia(physics, root_body_id):
     total += rot @ np.diag(model.body_inertia[i]) @ rot.T
     total += m * (d @ d * np.eye(3) - np.outer(d, d))
   return total
+
+
+@functools.lru_cache(maxsize=4)
+def _closing_curve(xml, body_name, tip_site_names, actuator_name,
+                   samples=19, settle_steps=600):
+  """Steps the bare vehicle (hub fixed in space) through morph commands."""
+  model = mujoco.MjModel.from_xml_string(xml)
+  data = mujoco.MjData(model)
+  body_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body_name)
+  tip_ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, n)
+             for n in tip_site_names]
+  actuator_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR,
+                                  actuator_name)
+  thetas = np.linspace(0.0, THETA_MAX_RAD, samples)
+  radii, depths = [], []
+  for theta in thetas:
+    data.ctrl[actuator_id] = theta
+    for _ in range(settle_steps):
+      mujoco.mj_step(model, data)
+    offsets = data.site_xpos[tip_ids] - data.xpos[body_id]
+    radii.append(float(np.linalg.norm(offsets[:, :2], axis=1).mean()))
+    depths.append(float(-offsets[:, 2].mean()))
+  return (tuple(float(t) for t in thetas), tuple(radii), tuple(depths))
 
 
 def _is_descendant(model, body_id, ancestor_id):
@@ -398,6 +445,10 @@ class MorphingQuadcopter(composer.Entity):
     return self._calibration
 
   def _measure_calibration(self):
+    thetas, radii, depths = _closing_curve(self._mjcf_root.to_xml_string(),
+                                           self._body.name,
+                                           tuple(s.name for s in self._tip_points),
+                                           self._morph_actuator.name)
     physics = mjcf.Physics.from_mjcf_model(self._mjcf_root)
     body_id = physics.model.name2id(self._body.full_identifier, 'body')
     mass = float(physics.model.body_subtreemass[body_id])
@@ -423,7 +474,12 @@ class MorphingQuadcopter(composer.Entity):
         tip_radius_m=TIP_RADIUS_M,
         frame_half_width_m=ROTOR_OFFSET_M + ROTOR_RADIUS_M,
         down_camera=down,
-        front_camera=front)
+        front_camera=front,
+        closing_theta_rad=thetas,
+        closing_tip_radius_m=radii,
+        closing_tip_depth_m=depths,
+        morph_servo_kp=MORPH_SERVO_KP,
+        morph_servo_max_force=MORPH_SERVO_MAX_FORCE)
 
 
 class MorphingQuadcopterObservables(composer.Observables):

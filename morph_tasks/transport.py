@@ -11,6 +11,7 @@ import mujoco
 import numpy as np
 from dm_control import composer
 from dm_control.composer.observation import observable
+from dm_control.composer.variation import distributions
 
 from arenas.transport import TransportArena
 from entities.payloads import DEFAULT_MASS_KG, Payload
@@ -32,6 +33,18 @@ VEHICLE_START_XY_M = (0.0, 0.0)
 _DIVERGENCE_WARNINGS = np.array([int(mujoco.mjtWarning.mjWARN_BADQACC),
                                  int(mujoco.mjtWarning.mjWARN_BADQPOS)])
 WALL_CLEARANCE_HORIZON_M = 0.6  # Measure clearance only this close to the walls.
+
+
+@dataclasses.dataclass(frozen=True)
+class MissionBrief:
+  """What a pilot is told before the flight, and all the agent knows of the task.
+
+  The pickup is nominal: where the payload was said to be (the centre of the
+  range a procedural world draws it from), not where it lies. The drop zone
+  is a marked waypoint, given as it is.
+  """
+  pickup_xy_m: tuple
+  drop_xy_m: tuple
 
 
 @dataclasses.dataclass
@@ -134,6 +147,12 @@ class Transport(composer.Task):
     """This episode's world parameters, as plain numbers."""
     return self._arena.current
 
+  def mission_brief(self):
+    layout, world = self._arena.layout, self._arena.current
+    return MissionBrief(
+        pickup_xy_m=(_nominal(layout.pickup_x_m), _nominal(layout.pickup_y_m)),
+        drop_xy_m=(world.drop_x_m, world.drop_y_m))
+
   @property
   def progress(self):
     return self._progress
@@ -204,6 +223,7 @@ class Transport(composer.Task):
     self._mover_geom_ids = np.append(self._vehicle_geom_ids,
                                      self._payload_geom_id)
     self._geom_distance_fromto = np.zeros(6)
+    self._contact_wrench = np.zeros(6)
 
   # -- Hooks ----------------------------------------------------------------
 
@@ -233,9 +253,13 @@ class Transport(composer.Task):
     payload_vel = self._payload_velocity(physics)
     contacts = self._contact_summary(physics)
     self._update_wall_clearance(physics, com)
-    self._log.append(time_s=float(data.time), com=com, tilt=tilt, tips=tips,
-                     payload=payload_pos,
-                     payload_held=contacts['payload_vehicle'])
+    airborne = (payload_pos[2] > self._payload.resting_height_m
+                + LIFTED_CLEARANCE_M and not contacts['payload_floor'])
+    self._log.append(time_s=float(data.time), hub=self._vehicle_body.xpos.copy(),
+                     com=com, tilt=tilt, tips=tips, payload=payload_pos,
+                     payload_held=contacts['payload_vehicle'],
+                     payload_airborne=airborne,
+                     grip_force_n=self._grip_force_n(physics))
     self._update_progress(physics, com, tilt, payload_pos, payload_vel,
                           contacts)
 
@@ -245,6 +269,24 @@ class Transport(composer.Task):
                              mujoco.mjtObj.mjOBJ_GEOM, self._payload_geom_id,
                              vel, 0)
     return vel[3:]
+
+  def _grip_force_n(self, physics):
+    """Sum of the normal forces between the payload and the vehicle."""
+    data = physics.data
+    ncon = data.ncon
+    if not ncon:
+      return 0.0
+    g1, g2 = data.contact.geom1[:ncon], data.contact.geom2[:ncon]
+    payload = self._payload_geom_id
+    involved = np.flatnonzero(
+        ((g1 == payload) & np.isin(g2, self._vehicle_geom_ids))
+        | ((g2 == payload) & np.isin(g1, self._vehicle_geom_ids)))
+    total = 0.0
+    for i in involved:
+      mujoco.mj_contactForce(physics.model.ptr, data.ptr, int(i),
+                             self._contact_wrench)
+      total += self._contact_wrench[0]
+    return float(total)
 
   def _contact_summary(self, physics):
     ncon = physics.data.ncon
@@ -292,9 +334,7 @@ class Transport(composer.Task):
       progress.crashed, progress.failure_reason = True, 'crash_floor'
       return
 
-    resting = self._payload.resting_height_m
-    airborne = (payload_pos[2] > resting + LIFTED_CLEARANCE_M
-                and not contacts['payload_floor'])
+    airborne = self._log.last('payload_airborne')
     if airborne and contacts['payload_vehicle']:
       progress.lifted = True
     inside_x = corridor.entrance_x_m <= payload_pos[0] <= corridor.exit_x_m
@@ -363,6 +403,13 @@ class Transport(composer.Task):
   def min_wall_clearance_m(self):
     return (None if not np.isfinite(self._min_wall_clearance_m)
             else float(self._min_wall_clearance_m))
+
+
+def _nominal(value):
+  """A fixed number as it is; a uniform distribution's centre."""
+  if isinstance(value, distributions.Uniform):
+    return (float(value.low) + float(value.high)) / 2
+  return float(value)
 
 
 class _EpisodeLog:
