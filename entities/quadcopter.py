@@ -44,8 +44,8 @@ ROTOR_SPIN = (1, -1, 1, -1)
 MEMBER_AZIMUTHS_DEG = (0.0, 90.0, 180.0, 270.0)
 HIP_RADIUS_M = 0.09  # Hinge distance from the body axis.
 HIP_HEIGHT_M = -0.03  # Hinge height below the hub centre.
-PROXIMAL_LENGTH_M = 0.40
-DISTAL_LENGTH_M = 0.36
+PROXIMAL_LENGTH_M = 0.30
+DISTAL_LENGTH_M = 0.46
 # Open angles of the links from the downward vertical, outward positive.
 PROXIMAL_OPEN_ANGLE_RAD = np.deg2rad(50.0)
 DISTAL_OPEN_ANGLE_RAD = np.deg2rad(44.0)
@@ -55,7 +55,7 @@ TIP_RADIUS_M = 0.018
 TIP_MASS_KG = 0.01
 TIP_FRICTION = 1.0
 HIP_RANGE_RAD = (0.0, 0.52)
-KNEE_RANGE_RAD = (0.0, 0.74)
+KNEE_RANGE_RAD = (0.0, 0.56)
 # Joint springs: preloaded against the open stop (springref below it) so the
 # members stay open against their own weight in flight.
 HIP_STIFFNESS_NM_PER_RAD = 1.0

@@ -1,0 +1,368 @@
+"""Flight control: the paper's PID position-attitude controller and mixer.
+
+The position loop turns position and velocity errors into a commanded
+acceleration; its vertical part is the paper's altitude law
+
+  T = m g + K_pz e_z + K_iz int e_z dt + K_dz de_z/dt,
+
+here written per unit mass (K_pz = m kp_z, ...) so one set of gains suits any
+load, and divided by the tilt so that a leaning vehicle still holds its
+height. The horizontal part becomes desired roll and pitch, rotated into the
+heading frame. Attitude PIDs turn angle errors into body torques, and the
+mixer, built from the rotor positions and spins, shares collective thrust and
+torques among the rotors as the paper's
+
+  u_i = sat(T / 4 + du_phi,i + du_theta,i + du_psi,i).
+
+The saturation keeps roll and pitch first, then collective thrust, then yaw,
+which on a quadrotor has the least authority and matters least.
+
+Everything here reads the vehicle's observations and its calibration, never
+the simulator. Units: metres, seconds, kilograms, newtons, radians.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+
+GRAVITY_M_S2 = 9.81
+# The tilt compensation 1 / cos(tilt) never grows beyond 1 / this.
+_MIN_TILT_COSINE = 0.5
+
+
+@dataclasses.dataclass(frozen=True)
+class FlightGains:
+  """Every gain and limit of the flight controller.
+
+  The position gains are accelerations per unit error (1/s^2 per m, 1/s per
+  m/s, 1/s^3 per m s) and are multiplied by the mass; the attitude gains are
+  angular accelerations per unit error and are multiplied by the inertia.
+  """
+  # Altitude PID (the paper's K_pz, K_iz, K_dz divided by the mass).
+  kp_z: float = 80.0
+  ki_z: float = 150.0
+  kd_z: float = 16.0
+  # Lateral position PID (x and y alike, world frame).
+  kp_xy: float = 8.0
+  ki_xy: float = 1.0
+  kd_xy: float = 5.2
+  # Attitude PIDs: roll, pitch, yaw.
+  kp_roll: float = 225.0
+  ki_roll: float = 20.0
+  kd_roll: float = 24.0
+  kp_pitch: float = 225.0
+  ki_pitch: float = 20.0
+  kd_pitch: float = 24.0
+  kp_yaw: float = 16.0
+  ki_yaw: float = 2.0
+  kd_yaw: float = 8.0
+  # Limits.
+  max_tilt_rad: float = math.radians(25.0)
+  max_lateral_accel_m_s2: float = 4.0
+  max_climb_accel_m_s2: float = 6.0
+  max_descent_accel_m_s2: float = 5.0
+  # The attitude P terms ask for at most these body rates.
+  max_tilt_rate_rad_s: float = 3.0
+  max_yaw_rate_rad_s: float = 1.0
+  # Share (0 to 1) of the reference's tilt rate fed forward.
+  rate_feedforward: float = 1.0
+  # When the rotors cannot give the roll and pitch torques at the commanded
+  # thrust, the mixer may move the thrust by this fraction to make room.
+  thrust_shift_fraction: float = 0.25
+  # The proportional terms see at most this much error: a far set point then
+  # gives a steady approach speed instead of a violent lunge.
+  max_position_error_xy_m: float = 0.6
+  max_position_error_z_m: float = 0.3
+  # Clamps of the integrators' contributions (m/s^2 and rad/s^2).
+  max_integrator_z_m_s2: float = 6.0
+  max_integrator_xy_m_s2: float = 1.0
+  max_integrator_attitude_rad_s2: float = 10.0
+  # The integrators see at most this much error, so that a take-off or a
+  # raw step does not wind them up while the errors are large.
+  max_integrated_error_z_m: float = 0.02
+  max_integrated_error_xy_m: float = 0.02
+  max_integrated_error_attitude_rad: float = 0.02
+
+
+@dataclasses.dataclass
+class Reference:
+  """A point of the commanded path, in the world frame."""
+  position: np.ndarray
+  velocity: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
+  acceleration: np.ndarray = dataclasses.field(
+      default_factory=lambda: np.zeros(3))  # Feed-forward.
+  yaw_rad: float = 0.0
+
+  def __post_init__(self):
+    self.position = np.asarray(self.position, dtype=float).reshape(3)
+    self.velocity = np.asarray(self.velocity, dtype=float).reshape(3)
+    self.acceleration = np.asarray(self.acceleration, dtype=float).reshape(3)
+    self.yaw_rad = float(self.yaw_rad)
+
+
+def mixer_matrix(calibration):
+  """Maps rotor forces to [total thrust, roll, pitch, yaw torque].
+
+  A rotor at (x, y) pushing f along the body z gives the torque
+  (y f, -x f, 0); its drag adds -spin k f about z (spin +1 is
+  counter-clockwise seen from above, whose reaction turns the frame
+  clockwise), as the rotor actuators of the vehicle model do.
+  """
+  k = calibration.yaw_torque_per_thrust_m
+  columns = [(1.0, y, -x, -spin * k) for (x, y, _), spin in zip(
+      calibration.rotor_positions_m, calibration.rotor_spin)]
+  return np.array(columns, dtype=float).T
+
+
+def quaternion_to_euler(quaternion):
+  """Roll, pitch, yaw (Z-Y-X) of a body->world quaternion (w, x, y, z)."""
+  w, x, y, z = _floats(quaternion)
+  roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+  pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
+  yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+  return roll, pitch, yaw
+
+
+def saturate_rotors(allocation, thrust_n, torques_nm, max_thrust_n,
+                    thrust_window_n=(0.0, math.inf)):
+  """Rotor forces for a wrench, each within [0, max_thrust_n].
+
+  Roll and pitch come first: the collective thrust may move within
+  `thrust_window_n` to make room for them, and they shrink (keeping their
+  direction) only when no thrust in the window fits them. Yaw gets whatever
+  room is left.
+
+  Args:
+    allocation: (4, 4) inverse of the mixer matrix, as nested lists or array.
+    thrust_n: desired collective thrust.
+    torques_nm: desired (roll, pitch, yaw) torques.
+    max_thrust_n: a rotor's maximum force.
+    thrust_window_n: (low, high) collective thrusts acceptable instead of
+      `thrust_n` when the torques need room.
+
+  Returns:
+    (forces, flags): the four rotor forces (list of floats) and a tuple of
+    booleans (attitude, thrust, yaw) saying which part had to give.
+  """
+  tx, ty, tz = torques_nm
+  share = [row[0] for row in allocation]
+  attitude = [row[1] * tx + row[2] * ty for row in allocation]
+  yaw = [row[3] * tz for row in allocation]
+  # Rotor i allows collective thrusts in [-d_i / s_i, (u_max - d_i) / s_i]
+  # for its roll-pitch share d_i; the scale k of all d_i must leave these
+  # intervals and the window a common point, which is linear in k.
+  most = min(max_thrust_n / s for s in share)
+  window_low = min(max(thrust_window_n[0], 0.0), most)
+  window_high = max(min(thrust_window_n[1], most), window_low)
+  scale = 1.0
+  for s_i, d_i in zip(share, attitude):
+    if d_i < 0.0 and -d_i * scale > window_high * s_i:
+      scale = window_high * s_i / -d_i
+    if d_i > 0.0 and d_i * scale > max_thrust_n - window_low * s_i:
+      scale = (max_thrust_n - window_low * s_i) / d_i
+    for s_j, d_j in zip(share, attitude):
+      gap = d_j / s_j - d_i / s_i
+      if gap * scale > max_thrust_n / s_j:
+        scale = max_thrust_n / s_j / gap
+  attitude_saturated = scale < 1.0
+  if attitude_saturated:
+    attitude = [scale * d for d in attitude]
+  low = max([window_low] + [-d / s for d, s in zip(attitude, share)])
+  high = min([window_high]
+             + [(max_thrust_n - d) / s for d, s in zip(attitude, share)])
+  thrust = min(max(thrust_n, low), high)
+  thrust_saturated = thrust != thrust_n
+  base = [thrust * s + d for s, d in zip(share, attitude)]
+  yaw_scale = 1.0
+  for b, dy in zip(base, yaw):
+    if b + dy * yaw_scale > max_thrust_n:
+      yaw_scale = max(0.0, (max_thrust_n - b) / dy)
+    elif b + dy * yaw_scale < 0.0:
+      yaw_scale = max(0.0, -b / dy)
+  forces = [min(max(b + yaw_scale * dy, 0.0), max_thrust_n)
+            for b, dy in zip(base, yaw)]
+  return forces, (attitude_saturated, thrust_saturated, yaw_scale < 1.0)
+
+
+class FlightController:
+  """PID position-attitude controller of the quadrotor (paper, section II)."""
+
+  def __init__(self, calibration, gains=FlightGains()):
+    self._gains = gains
+    self._mass_kg = float(calibration.mass_kg)
+    self._inertia = tuple(float(v) for v in calibration.inertia_kgm2)
+    self._max_thrust_n = float(calibration.max_thrust_n)
+    self._allocation = np.linalg.inv(mixer_matrix(calibration)).tolist()
+    self.reset()
+
+  @property
+  def gains(self):
+    return self._gains
+
+  @property
+  def integrators(self):
+    """Integrated errors: z, x, y (m s), roll, pitch, yaw (rad s)."""
+    return tuple(self._integral)
+
+  @property
+  def altitude_integral(self):
+    """The altitude integrator's state (m s): it carries unknown loads."""
+    return self._integral[0]
+
+  @altitude_integral.setter
+  def altitude_integral(self, value):
+    # Set by the agent when it lets a payload go: the share of thrust that
+    # held the payload's weight goes with it, instead of lifting the vehicle
+    # until the integrator unwinds.
+    self._integral[0] = float(value)
+
+  def reset(self):
+    self._integral = [0.0] * 6
+    self._last_reference_accel = None
+    self.saturated = False
+
+  def __call__(self, position, velocity, quaternion, body_rates, reference,
+               dt_s, extra_mass_kg=0.0, integrate=True):
+    """Rotor thrusts (N, front-left, back-left, back-right, front-right).
+
+    Args:
+      position: world position (m), the 'position' observation.
+      velocity: world velocity (m/s), the 'linear_velocity' observation.
+      quaternion: body->world orientation (w, x, y, z).
+      body_rates: body angular rates (rad/s), the gyro.
+      reference: a `Reference`.
+      dt_s: time since the last call (the control step).
+      extra_mass_kg: what the vehicle believes it carries beyond its own mass
+        (a payload); the altitude integrator absorbs any error in it.
+      integrate: False holds the integrators, e.g. while the members push on
+        the floor or a payload and the errors say nothing about the flight.
+
+    Returns:
+      (4,) array of rotor forces within [0, max_thrust_n].
+    """
+    g = self._gains
+    px, py, pz = _floats(position)
+    vx, vy, vz = _floats(velocity)
+    rx, ry, rz = _floats(reference.position)
+    rvx, rvy, rvz = _floats(reference.velocity)
+    rax, ray, raz = _floats(reference.acceleration)
+    p, q, r = _floats(body_rates)
+    roll, pitch, yaw = quaternion_to_euler(quaternion)
+    mass = self._mass_kg + extra_mass_kg
+    integral = self._integral
+
+    # Altitude: the paper's PID per unit mass, with feed-forward.
+    ez = rz - pz
+    ez_p = _clip(ez, g.max_position_error_z_m)
+    az = (g.kp_z * ez_p + g.kd_z * (rvz - vz) + raz
+          + _clip(g.ki_z * integral[0], g.max_integrator_z_m_s2))
+    az_clamped = min(max(az, -g.max_descent_accel_m_s2),
+                     g.max_climb_accel_m_s2)
+    # Lateral: PID to an acceleration, limited in size and in tilt.
+    ex, ey = rx - px, ry - py
+    ex_p, ey_p = _clip_norm(ex, ey, g.max_position_error_xy_m)
+    ax = (g.kp_xy * ex_p + g.kd_xy * (rvx - vx) + rax
+          + _clip(g.ki_xy * integral[1], g.max_integrator_xy_m_s2))
+    ay = (g.kp_xy * ey_p + g.kd_xy * (rvy - vy) + ray
+          + _clip(g.ki_xy * integral[2], g.max_integrator_xy_m_s2))
+    lift = GRAVITY_M_S2 + az_clamped
+    max_lateral = min(g.max_lateral_accel_m_s2,
+                      lift * math.tan(g.max_tilt_rad))
+    ax_c, ay_c = _clip_norm(ax, ay, max_lateral)
+    lateral_saturated = (ax_c, ay_c) != (ax, ay)
+
+    # Desired tilt: the force m (a + g e_z) seen in the heading frame.
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    forward = cy * ax_c + sy * ay_c
+    left = -sy * ax_c + cy * ay_c
+    pitch_d = math.atan2(forward, lift)
+    roll_d = math.atan2(-left, math.hypot(forward, lift))
+    # Feed-forward of the tilt rates the reference's jerk asks for (by a
+    # finite difference of its acceleration), which the P terms would
+    # otherwise trail.
+    roll_rate_ff = pitch_rate_ff = 0.0
+    if self._last_reference_accel is not None and dt_s > 0.0:
+      jx_ref = (rax - self._last_reference_accel[0]) / dt_s
+      jy_ref = (ray - self._last_reference_accel[1]) / dt_s
+      pitch_rate_ff = g.rate_feedforward * (cy * jx_ref + sy * jy_ref) / lift
+      roll_rate_ff = g.rate_feedforward * (sy * jx_ref - cy * jy_ref) / lift
+    self._last_reference_accel = (rax, ray)
+
+    # Collective thrust: vertical force over the body z's vertical share.
+    w, x, y, z = _floats(quaternion)
+    tilt_cosine = max(1.0 - 2.0 * (x * x + y * y), _MIN_TILT_COSINE)
+    thrust = mass * lift / tilt_cosine
+
+    # Attitude PIDs, damped on the gyro's body rates; the P terms ask for
+    # limited rates so that a large error is closed at a steady pace.
+    e_roll = roll_d - roll
+    e_pitch = pitch_d - pitch
+    e_yaw = _wrap(reference.yaw_rad - yaw)
+    att_i = g.max_integrator_attitude_rad_s2
+    tilt_rate = g.max_tilt_rate_rad_s
+    jx, jy, jz = self._inertia
+    torques = (
+        jx * (g.kd_roll * (_clip(g.kp_roll / g.kd_roll * e_roll
+                                 + roll_rate_ff, tilt_rate) - p)
+              + _clip(g.ki_roll * integral[3], att_i)),
+        jy * (g.kd_pitch * (_clip(g.kp_pitch / g.kd_pitch * e_pitch
+                                  + pitch_rate_ff, tilt_rate) - q)
+              + _clip(g.ki_pitch * integral[4], att_i)),
+        jz * (g.kd_yaw * (_clip(g.kp_yaw / g.kd_yaw * e_yaw,
+                                g.max_yaw_rate_rad_s) - r)
+              + _clip(g.ki_yaw * integral[5], att_i)))
+
+    shift = g.thrust_shift_fraction * thrust
+    forces, (att_sat, thrust_sat, yaw_sat) = saturate_rotors(
+        self._allocation, thrust, torques, self._max_thrust_n,
+        (thrust - shift, thrust + shift))
+
+    # Anti-windup: integrate bounded errors, and not at all along an axis
+    # whose command is saturated.
+    if not integrate:
+      dt_s = 0.0
+    vertical_saturated = thrust_sat or att_sat or az_clamped != az
+    if not vertical_saturated:
+      integral[0] += _clip(ez, g.max_integrated_error_z_m) * dt_s
+    if not (lateral_saturated or vertical_saturated):
+      integral[1] += _clip(ex, g.max_integrated_error_xy_m) * dt_s
+      integral[2] += _clip(ey, g.max_integrated_error_xy_m) * dt_s
+    max_att_error = g.max_integrated_error_attitude_rad
+    if not att_sat:
+      integral[3] += _clip(e_roll, max_att_error) * dt_s
+      integral[4] += _clip(e_pitch, max_att_error) * dt_s
+    if not (att_sat or yaw_sat):
+      integral[5] += _clip(e_yaw, max_att_error) * dt_s
+    # Clamp the stored states too, so they never hold more than they give.
+    integral[0] = _clip(integral[0], g.max_integrator_z_m_s2 / g.ki_z
+                        if g.ki_z else 0.0)
+    for k, (limit, gain) in enumerate(
+        ((g.max_integrator_xy_m_s2, g.ki_xy),
+         (g.max_integrator_xy_m_s2, g.ki_xy),
+         (att_i, g.ki_roll), (att_i, g.ki_pitch), (att_i, g.ki_yaw)), 1):
+      integral[k] = _clip(integral[k], limit / gain if gain else 0.0)
+    self.saturated = att_sat or thrust_sat or yaw_sat
+    return np.array(forces)
+
+
+def _floats(values):
+  if isinstance(values, np.ndarray):
+    return values.tolist()
+  return [float(v) for v in values]
+
+
+def _clip(value, limit):
+  return min(max(value, -limit), limit)
+
+
+def _clip_norm(x, y, limit):
+  norm = math.hypot(x, y)
+  if norm <= limit:
+    return x, y
+  scale = limit / norm
+  return x * scale, y * scale
+
+
+def _wrap(angle_rad):
+  return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
