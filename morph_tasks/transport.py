@@ -35,18 +35,6 @@ _DIVERGENCE_WARNINGS = np.array([int(mujoco.mjtWarning.mjWARN_BADQACC),
 WALL_CLEARANCE_HORIZON_M = 0.6  # Measure clearance only this close to the walls.
 
 
-@dataclasses.dataclass(frozen=True)
-class MissionBrief:
-  """What a pilot is told before the flight, and all the agent knows of the task.
-
-  The pickup is nominal: where the payload was said to be (the centre of the
-  range a procedural world draws it from), not where it lies. The drop zone
-  is a marked waypoint, given as it is.
-  """
-  pickup_xy_m: tuple
-  drop_xy_m: tuple
-
-
 @dataclasses.dataclass
 class Progress:
   """Ground-truth mission progress.
@@ -99,10 +87,19 @@ class Transport(composer.Task):
       obs.enabled = True
     self._task_observables = {
         'mission_time': observable.Generic(lambda physics: np.array(
-            [physics.data.time]))}
-    self._task_observables['mission_time'].enabled = True
+            [physics.data.time])),
+        # What the pilot is told: nominal pickup (x, y), drop zone (x, y).
+        'mission_brief': observable.Generic(self._brief_observation),
+    }
+    for obs in self._task_observables.values():
+      obs.enabled = True
     self._progress = Progress()
     self._log = None
+
+  def _brief_observation(self, physics):
+    del physics
+    brief = self.mission_brief()
+    return np.array(brief['pickup_xy_m'] + brief['drop_xy_m'])
 
   def _standing_height(self):
     """Hub height at which the open members just touch the floor."""
@@ -148,8 +145,17 @@ class Transport(composer.Task):
     return self._arena.current
 
   def mission_brief(self):
+    """What a pilot is told before the flight: all the agent knows of the task.
+
+    The pickup is nominal: where the payload was said to be (the centre of
+    the range a procedural world draws it from), not where it lies. The drop
+    zone is a marked waypoint, given as it is.
+
+    Returns:
+      {'pickup_xy_m': (x_o, y_o), 'drop_xy_m': (x_g, y_g)}.
+    """
     layout, world = self._arena.layout, self._arena.current
-    return MissionBrief(
+    return dict(
         pickup_xy_m=(_nominal(layout.pickup_x_m), _nominal(layout.pickup_y_m)),
         drop_xy_m=(world.drop_x_m, world.drop_y_m))
 

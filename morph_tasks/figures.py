@@ -1,0 +1,184 @@
+"""Figures and tables of missions, kept apart from the simulation.
+
+Each function takes finished `EpisodeResult`s (or their traces) and writes
+one file; nothing here touches the simulator.
+"""
+
+import os
+import tempfile
+
+import matplotlib
+
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt  # pylint: disable=g-import-not-at-top
+import numpy as np
+
+# Paper, Table II: the numbers to beat, per payload.
+PAPER_TABLE_II = {
+    'max_x_overshoot_m': {'box': 0.54, 'cylinder': 0.50, 'sphere': 0.56},
+    'max_z_overshoot_m': {'box': 0.08, 'cylinder': 0.07, 'sphere': 0.09},
+    'rms_position_error_m': {'box': 0.29, 'cylinder': 0.27, 'sphere': 0.31},
+    'final_drop_error_m': {'box': 0.14, 'cylinder': 0.16, 'sphere': 0.18},
+    'open_arm_radius_m': {'box': 0.65, 'cylinder': 0.70, 'sphere': 0.64},
+    'compact_arm_radius_m': {'box': 0.22, 'cylinder': 0.34, 'sphere': 0.32},
+    'arm_radius_reduction_pct': {'box': 66.2, 'cylinder': 51.4,
+                                 'sphere': 50.0},
+    'open_footprint_area_m2': {'box': 0.84, 'cylinder': 0.87, 'sphere': 0.84},
+    'min_footprint_area_m2': {'box': 0.09, 'cylinder': 0.09, 'sphere': 0.21},
+    'footprint_reduction_pct': {'box': 89.3, 'cylinder': 89.7, 'sphere': 75.0},
+    'corridor_width_m': {'box': 0.60, 'cylinder': 0.60, 'sphere': 0.69},
+    'mission_time_s': {'box': 45.0, 'cylinder': 45.0, 'sphere': 45.0},
+}
+TABLE_ROWS = (
+    ('success', 'task completion'), ('mission_time_s', 'mission time (s)'),
+    ('max_x_overshoot_m', 'max X overshoot (m)'),
+    ('max_z_overshoot_m', 'max Z overshoot (m)'),
+    ('rms_position_error_m', 'RMS position error (m)'),
+    ('final_drop_error_m', 'final drop error (m)'),
+    ('open_arm_radius_m', 'open arm radius (m)'),
+    ('compact_arm_radius_m', 'compact arm radius (m)'),
+    ('arm_radius_reduction_pct', 'arm-radius reduction (%)'),
+    ('open_footprint_area_m2', 'open footprint area (m^2)'),
+    ('min_footprint_area_m2', 'minimum footprint area (m^2)'),
+    ('footprint_reduction_pct', 'footprint reduction (%)'),
+    ('corridor_width_m', 'corridor width passed (m)'),
+    ('wall_contacts', 'wall contacts'),
+    ('min_wall_clearance_m', 'min wall clearance (m)'),
+    ('payload_position_error_m', 'payload position estimate error (m)'),
+    ('payload_size_error_pct', 'payload size estimate error (%)'),
+    ('shape_estimate', 'shape estimate'),
+    ('passage_width_error_m', 'passage width estimate error (m)'),
+    ('grasp_force_n', 'grasp force at lift-off (N)'),
+    ('grasp_force_margin_n', 'grasp force margin (N)'),
+)
+
+
+def atomic_write(path, write):
+  """Calls write(temp_path), then renames: no half-written file is left."""
+  directory = os.path.dirname(os.path.abspath(path))
+  os.makedirs(directory, exist_ok=True)
+  suffix = os.path.splitext(path)[1]
+  handle, temp = tempfile.mkstemp(dir=directory, suffix=suffix, prefix='.tmp')
+  os.close(handle)
+  try:
+    write(temp)
+    os.replace(temp, path)
+  except BaseException:
+    if os.path.exists(temp):
+      os.remove(temp)
+    raise
+
+
+def _format(value):
+  if value is None:
+    return '-'
+  if isinstance(value, bool):
+    return 'yes' if value else 'no'
+  if isinstance(value, str):
+    return value
+  return f'{value:.2f}' if abs(value) >= 0.01 or value == 0 else f'{value:.3f}'
+
+
+def results_table_markdown(results_by_shape):
+  """Markdown table: ours beside the paper's Table II, per payload."""
+  shapes = list(results_by_shape)
+  header = '| metric | ' + ' | '.join(
+      f'{s} (ours) | {s} (paper)' for s in shapes) + ' |'
+  rule = '|---|' + '---|---|' * len(shapes)
+  lines = [header, rule]
+  for key, label in TABLE_ROWS:
+    cells = []
+    for shape in shapes:
+      ours = results_by_shape[shape].metrics.get(key)
+      if key == 'shape_estimate':
+        ours = f'{ours} (true: {results_by_shape[shape].metrics["shape_true"]})'
+      paper = PAPER_TABLE_II.get(key, {}).get(shape)
+      if key == 'success':
+        paper = True
+      cells += [_format(ours), _format(paper)]
+    lines.append(f'| {label} | ' + ' | '.join(cells) + ' |')
+  return '\n'.join(lines) + '\n'
+
+
+def _column(trace, key):
+  return np.asarray(trace[key], float)
+
+
+def plot_results_grid(results_by_shape, path):
+  """The paper's results figure: rows of tracking, morphing, footprint, X-Z path."""
+  shapes = list(results_by_shape)
+  fig, axes = plt.subplots(4, len(shapes), figsize=(4.2 * len(shapes), 12),
+                           squeeze=False)
+  for column, shape in enumerate(shapes):
+    trace = results_by_shape[shape].trace
+    t = _column(trace, 'time_s')
+    ax = axes[0, column]
+    for axis, colour in (('x', 'C0'), ('y', 'C2'), ('z', 'C1')):
+      ax.plot(t, _column(trace, f'reference_{axis}_m'), '--', color=colour,
+              lw=1, label=f'{axis} ref')
+      ax.plot(t, _column(trace, f'{axis}_m'), color=colour, lw=1.2,
+              label=f'{axis}')
+    ax.set_title(f'{shape}: position tracking')
+    ax.set_xlabel('time (s)')
+    ax.set_ylabel('position (m)')
+    ax.legend(fontsize=7, ncol=3)
+    ax = axes[1, column]
+    ax.plot(t, _column(trace, 'morph_command_rad'), label='theta_m command')
+    ax.plot(t, _column(trace, 'morph_state_rad'), label='tendon state')
+    ax2 = ax.twinx()
+    ax2.plot(t, _column(trace, 'arm_radius_m'), color='C3', label='r_eff')
+    ax2.set_ylabel('arm radius (m)', color='C3')
+    ax.set_title('morphology adaptation')
+    ax.set_xlabel('time (s)')
+    ax.set_ylabel('morph (rad)')
+    ax.legend(fontsize=7, loc='upper left')
+    ax = axes[2, column]
+    ax.plot(t, _column(trace, 'footprint_area_m2'), color='C4')
+    forces = sum(_column(trace, f'tip_force_{i}_n') for i in range(4))
+    ax3 = ax.twinx()
+    ax3.plot(t, forces, color='C5', lw=0.8)
+    ax3.set_ylabel('sum of tip forces (N)', color='C5')
+    ax.set_title('grasp footprint A_g')
+    ax.set_xlabel('time (s)')
+    ax.set_ylabel('area (m^2)')
+    ax = axes[3, column]
+    ax.plot(_column(trace, 'reference_x_m'), _column(trace, 'reference_z_m'),
+            '--', color='k', lw=1, label='reference')
+    ax.plot(_column(trace, 'x_m'), _column(trace, 'z_m'), color='C0',
+            label='vehicle')
+    ax.plot(_column(trace, 'payload_x_m'), _column(trace, 'payload_z_m'),
+            color='C3', label='payload')
+    world = results_by_shape[shape].world
+    for edge in (world['corridor_x_m'],
+                 world['corridor_x_m'] + world['corridor_length_m']):
+      ax.axvline(edge, color='b', lw=0.8)
+    ax.set_title('X-Z path (blue: passage)')
+    ax.set_xlabel('x (m)')
+    ax.set_ylabel('z (m)')
+    ax.legend(fontsize=7)
+  fig.tight_layout()
+  atomic_write(path, lambda p: fig.savefig(p, dpi=90))
+  plt.close(fig)
+
+
+STAGE_PHASES = (('approach', 'approach'), ('alignment', 'alignment'),
+                ('transport', 'grasp transport'), ('exit', 'release / exit'))
+
+
+def plot_stage_grid(results_by_shape, path):
+  """The paper's stage figure: approach, alignment, transport, release/exit."""
+  shapes = list(results_by_shape)
+  fig, axes = plt.subplots(len(shapes), len(STAGE_PHASES),
+                           figsize=(3.6 * len(STAGE_PHASES), 2.9 * len(shapes)),
+                           squeeze=False)
+  for row, shape in enumerate(shapes):
+    frames = results_by_shape[shape].frames
+    for column, (phase, label) in enumerate(STAGE_PHASES):
+      ax = axes[row, column]
+      ax.axis('off')
+      if phase in frames:
+        ax.imshow(frames[phase])
+      ax.set_title(f'{shape}: {label}', fontsize=9)
+  fig.tight_layout()
+  atomic_write(path, lambda p: fig.savefig(p, dpi=90))
+  plt.close(fig)

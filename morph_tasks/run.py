@@ -1,0 +1,170 @@
+"""morph-run: fly missions with the scripted agent, write metrics, traces, figures.
+
+    morph-run --task=paper --output_dir=runs/paper          # the paper's three
+    morph-run --task=random_box --seed=4 --video
+    morph-run --task=paper_box --override=corridor_width=0.7
+
+For each episode: <output_dir>/<task>/metrics.json, trace.csv, results.png
+(and video.mp4 with --video). For several tasks (a tag) also table.md beside
+the paper's Table II, results_grid.png and stage_grid.png.
+"""
+
+import csv
+import json
+import os
+import time
+
+from absl import app
+from absl import flags
+from absl import logging
+
+from entities import rendering as _rendering  # pylint: disable=unused-import
+
+from morph_tasks import figures
+from morph_tasks import registry
+from morph_tasks import runner
+
+_TASK = flags.DEFINE_string('task', 'paper', 'A task name or a tag.')
+_SEED = flags.DEFINE_integer('seed', 0, 'Seed of each episode.')
+_OUTPUT_DIR = flags.DEFINE_string('output_dir', 'runs/latest',
+                                  'Where to write results.')
+_VIDEO = flags.DEFINE_bool('video', False, 'Also write an MP4 per episode.')
+_VIEWER = flags.DEFINE_bool('viewer', False,
+                            "Fly in dm_control's interactive viewer instead.")
+_OVERRIDE = flags.DEFINE_multi_string(
+    'override', [], 'World override NAME=VALUE, e.g. corridor_width=0.7 or '
+    'pickup_xy=2.1,0.1; repeatable.')
+
+VIDEO_FPS = 25
+VIDEO_SIZE = (360, 480)
+FIGURE_CAMERA = 'quadcopter/chase'
+PROGRESS_EVERY_S = 5.0
+
+
+def parse_overrides(items):
+  """['corridor_width=0.7', 'pickup_xy=2,0.1'] -> {...}; ValueError if bad."""
+  overrides = {}
+  for item in items:
+    name, sep, text = item.partition('=')
+    if not sep or not name:
+      raise ValueError(f'override {item!r} must look like NAME=VALUE')
+    try:
+      values = tuple(float(v) for v in text.split(','))
+    except ValueError:
+      raise ValueError(f'override {item!r}: {text!r} is not a number or a '
+                       'comma-separated pair of numbers') from None
+    overrides[name] = values[0] if len(values) == 1 else values
+  return overrides
+
+
+def fly(task_name, seed, overrides, output_dir, video=False):
+  """One episode of `task_name`; writes its files, returns the result."""
+  from agents import ScriptedAgent  # pylint: disable=g-import-not-at-top
+  env = registry.load(task_name, seed=seed, **overrides)
+  agent = ScriptedAgent.for_env(env)
+  episode_dir = os.path.join(output_dir, task_name)
+  os.makedirs(episode_dir, exist_ok=True)
+  writer, video_path = None, os.path.join(episode_dir, 'video.mp4')
+  frame_every = max(1, round(1.0 / (VIDEO_FPS * env.control_timestep())))
+  next_report = [PROGRESS_EVERY_S]
+  started = time.time()
+
+  def on_step(timestep, agent):
+    nonlocal writer
+    time_s = float(timestep.observation['mission_time'][0])
+    if time_s >= next_report[0]:
+      logging.info('%s: t=%4.1f s, phase %s, %.1fx real time', task_name,
+                   time_s, agent.phase, time_s / (time.time() - started))
+      next_report[0] += PROGRESS_EVERY_S
+    if video and round(time_s / env.control_timestep()) % frame_every == 0:
+      if writer is None:
+        import imageio  # pylint: disable=g-import-not-at-top
+        writer = imageio.get_writer(video_path + '.part.mp4', fps=VIDEO_FPS,
+                                    macro_block_size=8)
+      writer.append_data(env.physics.render(*VIDEO_SIZE,
+                                            camera_id=FIGURE_CAMERA))
+
+  try:
+    result = runner.run_episode(env, agent, on_step=on_step,
+                                stage_frame_camera=FIGURE_CAMERA)
+  finally:
+    if writer is not None:
+      writer.close()
+  if writer is not None:
+    os.replace(video_path + '.part.mp4', video_path)
+  write_episode(result, episode_dir)
+  m = result.metrics
+  logging.info('%s: success=%s (%s), %.1f s, rms %.3f m, drop error %.3f m',
+               task_name, m['success'], m['failure_reason'],
+               m['mission_time_s'], m['rms_position_error_m'] or float('nan'),
+               m['final_drop_error_m'])
+  return result
+
+
+def write_episode(result, episode_dir):
+  payload = dict(metrics=result.metrics, world=result.world)
+  figures.atomic_write(
+      os.path.join(episode_dir, 'metrics.json'),
+      lambda p: _write_text(p, json.dumps(payload, indent=2) + '\n'))
+
+  def write_trace(path):
+    with open(path, 'w', newline='') as f:
+      out = csv.writer(f)
+      out.writerow(runner.TRACE_COLUMNS)
+      out.writerows(result.trace_rows())
+
+  figures.atomic_write(os.path.join(episode_dir, 'trace.csv'), write_trace)
+  figures.plot_results_grid({result.world['payload_shape']: result},
+                            os.path.join(episode_dir, 'results.png'))
+
+
+def _write_text(path, text):
+  with open(path, 'w') as f:
+    f.write(text)
+
+
+def main(argv):
+  if len(argv) > 1:
+    raise app.UsageError(f'unexpected arguments: {argv[1:]}')
+  names = registry.names_for(_TASK.value)
+  overrides = parse_overrides(_OVERRIDE.value)
+  for name in names:  # Validate everything before flying anything.
+    registry.layout_for(name, **overrides)
+  if _VIEWER.value:
+    view(names[0], _SEED.value, overrides)
+    return
+  results = {}
+  for name in names:
+    results[name] = fly(name, _SEED.value, overrides, _OUTPUT_DIR.value,
+                        video=_VIDEO.value)
+  if len(results) > 1:
+    by_label = {r.world['payload_shape'] if len(
+        {x.world['payload_shape'] for x in results.values()}) == len(results)
+                else name: r for name, r in results.items()}
+    figures.atomic_write(
+        os.path.join(_OUTPUT_DIR.value, 'table.md'),
+        lambda p: _write_text(p, figures.results_table_markdown(by_label)))
+    figures.plot_results_grid(by_label, os.path.join(_OUTPUT_DIR.value,
+                                                     'results_grid.png'))
+    figures.plot_stage_grid(by_label, os.path.join(_OUTPUT_DIR.value,
+                                                   'stage_grid.png'))
+  logging.info('wrote %s', os.path.abspath(_OUTPUT_DIR.value))
+
+
+def view(task_name, seed, overrides):
+  """dm_control's interactive viewer, flown by the scripted agent."""
+  if not os.environ.get('DISPLAY') and os.environ.get('MUJOCO_GL') != 'glfw':
+    raise app.UsageError('--viewer needs a display (DISPLAY is not set)')
+  from dm_control import viewer  # pylint: disable=g-import-not-at-top
+  from agents import ScriptedAgent  # pylint: disable=g-import-not-at-top
+  env = registry.load(task_name, seed=seed, **overrides)
+  agent = ScriptedAgent.for_env(env)
+  viewer.launch(env, policy=agent.step)
+
+
+def run_main():
+  app.run(main)
+
+
+if __name__ == '__main__':
+  run_main()

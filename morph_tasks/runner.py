@@ -1,0 +1,200 @@
+"""Runs one episode and measures it: `run_episode(env, agent) -> EpisodeResult`.
+
+The metrics come from the task's ground truth. Two things come from the
+agent, and only to be compared with the truth: its commanded reference
+path (the RMS error is measured against it, SPEC.md section 5) and its
+estimates (payload position, size, shape; passage width).
+"""
+
+import dataclasses
+
+import numpy as np
+
+from morph_tasks import metrics as metrics_lib
+
+GRAVITY_M_S2 = 9.81
+# Once the agent reports its mission over, wait this long for the task to
+# confirm success (the payload settling in the zone) before giving up.
+SETTLE_GRACE_S = 3.0
+# A phase's figure frame is taken this long after it begins.
+STAGE_FRAME_DELAY_S = 1.0
+
+TRACE_COLUMNS = (
+    'time_s', 'phase', 'reference_x_m', 'reference_y_m', 'reference_z_m',
+    'x_m', 'y_m', 'z_m', 'morph_command_rad', 'morph_state_rad',
+    'arm_radius_m', 'footprint_area_m2', 'tip_force_0_n', 'tip_force_1_n',
+    'tip_force_2_n', 'tip_force_3_n', 'payload_x_m', 'payload_y_m',
+    'payload_z_m')
+
+
+@dataclasses.dataclass
+class EpisodeResult:
+  metrics: dict
+  trace: dict  # Column name -> list, one entry per control step.
+  world: dict  # The drawn world parameters.
+  frames: dict = dataclasses.field(default_factory=dict)  # Phase -> image.
+
+  def trace_rows(self):
+    return zip(*(self.trace[c] for c in TRACE_COLUMNS))
+
+
+def run_episode(env, agent, on_step=None, stage_frame_camera=None,
+                frame_size=(360, 480)):
+  """Flies one episode with `agent` and measures it.
+
+  Args:
+    env: a morph_tasks environment (composer.Environment of `Transport`).
+    agent: anything with `step(timestep) -> action`; the scripted agent's
+      `reference`, `phase`, `morph_command_rad`, `estimates`, `done` and
+      `abort_reason` are used when present.
+    on_step: optional callback(timestep, agent) after every step.
+    stage_frame_camera: if given, a camera name to render one frame at the
+      first step of each phase (for the paper's stage figure).
+    frame_size: (height, width) of those frames.
+
+  Returns:
+    An `EpisodeResult`.
+  """
+  timestep = env.reset()
+  task = env.task
+  trace = {c: [] for c in TRACE_COLUMNS}
+  frames = {}
+  done_since_s = None
+  phase_start = (None, 0.0)
+  while True:
+    action = agent.step(timestep)
+    timestep = env.step(action)
+    _record(trace, task, timestep, agent)
+    phase, time_s = getattr(agent, 'phase', None), trace['time_s'][-1]
+    if phase != phase_start[0]:
+      phase_start = (phase, time_s)
+    if stage_frame_camera and phase is not None and phase not in frames and (
+        time_s - phase_start[1] >= STAGE_FRAME_DELAY_S):
+      frames[phase] = env.physics.render(*frame_size,
+                                         camera_id=stage_frame_camera)
+    if on_step is not None:
+      on_step(timestep, agent)
+    if timestep.last():
+      break
+    if getattr(agent, 'done', False):
+      time_s = trace['time_s'][-1]
+      done_since_s = time_s if done_since_s is None else done_since_s
+      if getattr(agent, 'abort_reason', None) or (
+          time_s - done_since_s > SETTLE_GRACE_S):
+        break
+  return EpisodeResult(metrics=episode_metrics(task, trace, agent),
+                       trace=trace, world=task.world.as_dict(), frames=frames)
+
+
+def _record(trace, task, timestep, agent):
+  log = task.log
+  reference = getattr(agent, 'reference', None)
+  hub, tips, com = log.last('hub'), log.last('tips'), log.last('com')
+  payload = log.last('payload')
+  obs = timestep.observation
+  forces = np.asarray(obs['quadcopter/tip_forces'], float)
+  ref = (reference.position if reference is not None
+         else np.full(3, np.nan))
+  row = dict(
+      time_s=log.last('time_s'), phase=getattr(agent, 'phase', None),
+      reference_x_m=ref[0], reference_y_m=ref[1], reference_z_m=ref[2],
+      x_m=hub[0], y_m=hub[1], z_m=hub[2],
+      morph_command_rad=getattr(agent, 'morph_command_rad', np.nan),
+      morph_state_rad=float(np.asarray(obs['quadcopter/morph_state']).ravel()[0]),
+      arm_radius_m=float(metrics_lib.arm_radius(tips, com)),
+      footprint_area_m2=metrics_lib.footprint_area(tips),
+      tip_force_0_n=forces[0], tip_force_1_n=forces[1],
+      tip_force_2_n=forces[2], tip_force_3_n=forces[3],
+      payload_x_m=payload[0], payload_y_m=payload[1], payload_z_m=payload[2])
+  for key, value in row.items():
+    trace[key].append(float(value) if isinstance(value, (np.floating, float,
+                                                         int)) else value)
+
+
+def episode_metrics(task, trace, agent=None):
+  """The metrics of SPEC.md section 7 for a finished episode."""
+  progress, world, log = task.progress, task.world, task.log
+  time_s = np.asarray(trace['time_s'])
+  end_s = (progress.success_time_s if progress.success_time_s is not None
+           else float(time_s[-1]))
+  window = time_s <= end_s + 1e-9
+  reference = np.stack([trace['reference_x_m'], trace['reference_y_m'],
+                        trace['reference_z_m']], axis=1)[window]
+  actual = np.stack([trace['x_m'], trace['y_m'], trace['z_m']], axis=1)[window]
+  has_reference = bool(np.all(np.isfinite(reference))) and len(reference)
+
+  radii = np.asarray(trace['arm_radius_m'])
+  areas = np.asarray(trace['footprint_area_m2'])
+  carried = (log.array('payload_held') & log.array('payload_airborne'))
+  carried = carried[:len(areas)]
+  open_radius, open_area = float(radii[0]), float(areas[0])
+  if carried.any():
+    carry_index = np.flatnonzero(carried)
+    tightest = carry_index[np.argmin(areas[carry_index])]
+    compact_radius, min_area = float(radii[tightest]), float(areas[tightest])
+    lift_index = carry_index[0]
+    grip = log.array('grip_force_n')
+    grasp_force = float(grip[lift_index])
+    friction_bound = (task.payload.mass_kg * GRAVITY_M_S2
+                      / task.payload.friction)
+    grasp_margin = grasp_force - friction_bound
+  else:
+    compact_radius = min_area = grasp_force = grasp_margin = None
+
+  payload_final = log.last('payload')
+  goal = np.array([world.drop_x_m, world.drop_y_m,
+                   task.payload.resting_height_m])
+  estimates = getattr(agent, 'estimates', None) or {}
+  payload_start = log.array('payload')[0]
+  position_estimate = estimates.get('payload_position_xy_m')
+  passage_estimate = estimates.get('passage_width_m')
+
+  success = bool(progress.exited and not progress.crashed
+                 and task.wall_contacts == 0)
+  return dict(
+      success=success,
+      failure_reason=None if success else _failure_reason(task, agent),
+      mission_time_s=float(end_s),
+      rms_position_error_m=(metrics_lib.rms_position_error(reference, actual)
+                            if has_reference else None),
+      max_x_overshoot_m=(metrics_lib.max_overshoot(reference, actual, 0)
+                         if has_reference else None),
+      max_z_overshoot_m=(metrics_lib.max_overshoot(reference, actual, 2)
+                         if has_reference else None),
+      final_drop_error_m=metrics_lib.drop_error(payload_final, goal),
+      open_arm_radius_m=open_radius,
+      compact_arm_radius_m=compact_radius,
+      arm_radius_reduction_pct=metrics_lib.reduction_pct(open_radius,
+                                                         compact_radius),
+      open_footprint_area_m2=open_area,
+      min_footprint_area_m2=min_area,
+      footprint_reduction_pct=metrics_lib.reduction_pct(open_area, min_area),
+      corridor_width_m=float(world.corridor_width_m),
+      min_wall_clearance_m=task.min_wall_clearance_m,
+      wall_contacts=int(task.wall_contacts),
+      payload_position_error_m=(
+          None if position_estimate is None else float(np.linalg.norm(
+              np.asarray(position_estimate) - payload_start[:2]))),
+      payload_size_error_pct=metrics_lib.relative_error_pct(
+          estimates.get('payload_width_m'), float(world.payload_size_m)),
+      shape_true=world.payload_shape,
+      shape_estimate=estimates.get('shape'),
+      passage_width_error_m=(
+          None if passage_estimate is None
+          else float(abs(passage_estimate - world.corridor_width_m))),
+      grasp_force_n=grasp_force,
+      grasp_force_margin_n=grasp_margin)
+
+
+def _failure_reason(task, agent):
+  progress = task.progress
+  if progress.crashed:
+    return progress.failure_reason
+  abort = getattr(agent, 'abort_reason', None)
+  if abort:
+    return f'aborted_{abort}'
+  if progress.exited and task.wall_contacts:
+    return 'wall_contact'
+  stages = ('lifted', 'in_passage', 'through_passage', 'released',
+            'at_rest_in_zone', 'exited')
+  return f'not_{stages[progress.stage]}'
