@@ -50,6 +50,7 @@ DISTAL_LENGTH_M = 0.46
 PROXIMAL_OPEN_ANGLE_RAD = np.deg2rad(50.0)
 DISTAL_OPEN_ANGLE_RAD = np.deg2rad(44.0)
 PROXIMAL_MASS_KG = 0.05
+PROXIMAL_RADIUS_M = 0.012
 DISTAL_MASS_KG = 0.035
 TIP_RADIUS_M = 0.018
 TIP_MASS_KG = 0.01
@@ -127,6 +128,9 @@ class VehicleCalibration:
   closing_theta_rad: tuple
   closing_tip_radius_m: tuple
   closing_tip_depth_m: tuple
+  # How far out the knees stand at each command (m, to the link's surface):
+  # closed, they and not the tips set the vehicle's width.
+  closing_knee_radius_m: tuple
   morph_servo_kp: float
   morph_servo_max_force: float
 
@@ -137,6 +141,10 @@ class VehicleCalibration:
   def tip_depth_at(self, theta_rad):
     return float(np.interp(theta_rad, self.closing_theta_rad,
                            self.closing_tip_depth_m))
+
+  def knee_radius_at(self, theta_rad):
+    return float(np.interp(theta_rad, self.closing_theta_rad,
+                           self.closing_knee_radius_m))
 
   def theta_for_tip_radius(self, radius_m):
     """The command whose free-air tip radius is `radius_m` (monotone curve)."""
@@ -197,18 +205,20 @@ def _composite_inertia(physics, root_body_id):
 
 
 @functools.lru_cache(maxsize=4)
-def _closing_curve(xml, body_name, tip_site_names, actuator_name,
-                   samples=19, settle_steps=600):
+def _closing_curve(xml, body_name, tip_site_names, knee_body_names,
+                   actuator_name, samples=19, settle_steps=600):
   """Steps the bare vehicle (hub fixed in space) through morph commands."""
   model = mujoco.MjModel.from_xml_string(xml)
   data = mujoco.MjData(model)
   body_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body_name)
   tip_ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, n)
              for n in tip_site_names]
+  knee_ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, n)
+              for n in knee_body_names]
   actuator_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR,
                                   actuator_name)
   thetas = np.linspace(0.0, THETA_MAX_RAD, samples)
-  radii, depths = [], []
+  radii, depths, knees = [], [], []
   for theta in thetas:
     data.ctrl[actuator_id] = theta
     for _ in range(settle_steps):
@@ -216,7 +226,11 @@ def _closing_curve(xml, body_name, tip_site_names, actuator_name,
     offsets = data.site_xpos[tip_ids] - data.xpos[body_id]
     radii.append(float(np.linalg.norm(offsets[:, :2], axis=1).mean()))
     depths.append(float(-offsets[:, 2].mean()))
-  return (tuple(float(t) for t in thetas), tuple(radii), tuple(depths))
+    knee_offsets = data.xpos[knee_ids] - data.xpos[body_id]
+    knees.append(float(np.linalg.norm(knee_offsets[:, :2], axis=1).max()
+                       + PROXIMAL_RADIUS_M))
+  return (tuple(float(t) for t in thetas), tuple(radii), tuple(depths),
+          tuple(knees))
 
 
 def _is_descendant(model, body_id, ancestor_id):
@@ -266,6 +280,7 @@ class MorphingQuadcopter(composer.Entity):
     self._imu_site = body.add('site', name='imu', size=(0.01,))
 
     self._hips, self._knees, self._tip_sites, self._tip_points = [], [], [], []
+    self._distal_bodies = []
     for i, azimuth in enumerate(MEMBER_AZIMUTHS_DEG):
       self._add_member(body, i, np.deg2rad(azimuth))
 
@@ -352,9 +367,10 @@ class MorphingQuadcopter(composer.Entity):
     knee_pos = PROXIMAL_LENGTH_M * np.array(
         [np.sin(PROXIMAL_OPEN_ANGLE_RAD), 0, -np.cos(PROXIMAL_OPEN_ANGLE_RAD)])
     proximal.add('geom', name=f'proximal_{index}', type='capsule',
-                 size=(0.012,), fromto=(0, 0, 0, *knee_pos),
+                 size=(PROXIMAL_RADIUS_M,), fromto=(0, 0, 0, *knee_pos),
                  mass=PROXIMAL_MASS_KG, rgba=link_rgba)
     distal = proximal.add('body', name=f'distal_{index}', pos=knee_pos)
+    self._distal_bodies.append(distal)
     self._knees.append(distal.add(
         'joint', name=f'knee_{index}', type='hinge', axis=(0, 1, 0),
         range=KNEE_RANGE_RAD, limited=True,
@@ -445,10 +461,10 @@ class MorphingQuadcopter(composer.Entity):
     return self._calibration
 
   def _measure_calibration(self):
-    thetas, radii, depths = _closing_curve(self._mjcf_root.to_xml_string(),
-                                           self._body.name,
-                                           tuple(s.name for s in self._tip_points),
-                                           self._morph_actuator.name)
+    thetas, radii, depths, knees = _closing_curve(
+        self._mjcf_root.to_xml_string(), self._body.name,
+        tuple(s.name for s in self._tip_points),
+        tuple(b.name for b in self._distal_bodies), self._morph_actuator.name)
     physics = mjcf.Physics.from_mjcf_model(self._mjcf_root)
     body_id = physics.model.name2id(self._body.full_identifier, 'body')
     mass = float(physics.model.body_subtreemass[body_id])
@@ -478,6 +494,7 @@ class MorphingQuadcopter(composer.Entity):
         closing_theta_rad=thetas,
         closing_tip_radius_m=radii,
         closing_tip_depth_m=depths,
+        closing_knee_radius_m=knees,
         morph_servo_kp=MORPH_SERVO_KP,
         morph_servo_max_force=MORPH_SERVO_MAX_FORCE)
 
