@@ -135,24 +135,25 @@ class GraspController:
       return 0.0
     check = check_grasp(tip_forces_n, p)
     self._last_check = check
+    dt_s, self._last_time_s = time_s - self._last_time_s, time_s
     if self.status == 'closing':
       elapsed = time_s - self._start_time_s
       if elapsed < p.preshape_time_s:
         # Smooth pre-shape (cubic ease-in/out) up to the envelope.
         tau = elapsed / p.preshape_time_s
         self._s = self._s_preshape * (3 * tau ** 2 - 2 * tau ** 3)
-      elif check.passed:
+        return float(theta_max * self._s)
+      self._s = max(self._s, self._s_preshape)
+      if check.passed:
         self._held_since_s = (time_s if self._held_since_s is None
                               else self._held_since_s)
         if time_s - self._held_since_s >= p.hold_time_s:
           self.status = 'holding'
       else:
         self._held_since_s = None
-        self._s = min(1.0, self._s + p.squeeze_rate_rad_s / theta_max * (
-            time_s - self._last_time_s))
+        self._s = min(1.0, self._s + p.squeeze_rate_rad_s / theta_max * dt_s)
         if self._s >= 1.0:
           self.status = 'failed'
-    self._last_time_s = time_s
     return float(theta_max * self._s)
 
   def release(self):

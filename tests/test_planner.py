@@ -1,0 +1,134 @@
+"""The mission planner on its own: phases in order, smooth references, refusals.
+
+The planner is driven with made-up perception and tip forces, as a test
+bench would, so these tests need no simulator.
+"""
+
+import numpy as np
+import pytest
+
+from agents import planner as planner_lib
+from agents.perception import PassageEstimate
+from agents.perception import PayloadEstimate
+from entities.quadcopter import MorphingQuadcopter
+
+DT_S = 0.02
+BRIEF = planner_lib.MissionBrief(pickup_xy_m=(2.0, 0.0), drop_xy_m=(5.0, 0.0))
+PAPER_ORDER = ('takeoff', 'approach', 'scouting', 'alignment', 'descent',
+               'grasp', 'lift', 'transport', 'passage', 'release', 'exit',
+               'done')
+
+
+@pytest.fixture(scope='module')
+def calibration():
+  return MorphingQuadcopter().calibration()
+
+
+def _payload(width_m=0.2, xy=(2.05, -0.04)):
+  return PayloadEstimate(position_xy_m=np.array(xy), width_m=width_m,
+                         length_m=width_m, height_m=width_m, shape='box',
+                         yaw_rad=0.1, pixel_area=300.0)
+
+
+def _fly(calibration, payload, passage, grip_force_n=4.0, duration_s=60.0):
+  """Steps the planner; returns the phases entered and the references."""
+  planner = planner_lib.MissionPlanner(calibration)
+  planner.start(0.0, np.array([0.0, 0.0, 0.565]), BRIEF)
+  phases, references, commands = [planner.phase], [], []
+  grasp_started_s = None
+  for step in range(int(duration_s / DT_S)):
+    t = step * DT_S
+    camera_frame = step % 10 == 0  # Cameras refresh at 5 Hz.
+    if planner.phase == 'grasp' and grasp_started_s is None:
+      grasp_started_s = t
+    # The tips touch the payload a second into the grasp, while it is held.
+    touching = (grasp_started_s is not None
+                and t - grasp_started_s > 1.0
+                and planner.grasp.status != 'open')
+    forces = np.full(4, grip_force_n if touching else 0.0)
+    commands.append(planner.step(
+        t,
+        payload if camera_frame and planner.wants_down_camera() else None,
+        passage if camera_frame and planner.wants_front_camera() else None,
+        forces))
+    references.append(planner.reference(t))
+    if planner.phase != phases[-1]:
+      phases.append(planner.phase)
+    if planner.done:
+      break
+  return planner, phases, references, np.array(commands)
+
+
+def test_phases_follow_the_papers_order(calibration):
+  planner, phases, _, _ = _fly(
+      calibration, _payload(),
+      PassageEstimate(width_m=0.6, centre_y_m=0.0, entrance_x_m=3.2))
+  assert tuple(phases) == PAPER_ORDER
+  assert planner.abort_reason is None
+  assert planner.grasp_record.passed
+
+
+def test_references_are_smooth_and_planned_ahead(calibration):
+  _, _, references, _ = _fly(
+      calibration, _payload(),
+      PassageEstimate(width_m=0.6, centre_y_m=0.1, entrance_x_m=3.2))
+  positions = np.array([r.position for r in references])
+  velocities = np.array([r.velocity for r in references])
+  # No jumps: every step moves less than the planner's top speed allows.
+  steps = np.linalg.norm(np.diff(positions, axis=0), axis=1)
+  assert steps.max() < 1.2 * DT_S
+  # The velocity is the derivative of the position (a consistent plan).
+  np.testing.assert_allclose(np.diff(positions, axis=0) / DT_S,
+                             (velocities[1:] + velocities[:-1]) / 2, atol=0.02)
+  # It flies the passage on the estimated centre line.
+  passage_x = (positions[:, 0] > 3.2) & (positions[:, 0] < 4.0)
+  np.testing.assert_allclose(positions[passage_x, 1], 0.1, atol=1e-6)
+
+
+def test_no_lift_off_without_grip_force(calibration):
+  planner, phases, _, commands = _fly(
+      calibration, _payload(),
+      PassageEstimate(width_m=0.6, centre_y_m=0.0, entrance_x_m=3.2),
+      grip_force_n=0.0)
+  assert 'lift' not in phases
+  assert planner.grasp_attempts == planner.parameters.max_grasp_attempts
+  assert planner.abort_reason == 'grasp_force_check_failed'
+  assert phases[-2:] == ['landing', 'landed']
+  assert commands.max() == pytest.approx(calibration.theta_max_rad)
+
+
+def test_refuses_a_passage_too_narrow_for_the_compact_frame(calibration):
+  planner, phases, _, _ = _fly(
+      calibration, _payload(),
+      PassageEstimate(width_m=0.45, centre_y_m=0.0, entrance_x_m=3.2))
+  assert planner.abort_reason == 'passage_too_narrow'
+  assert 'grasp' not in phases
+  assert phases[-2:] == ['landing', 'landed']
+
+
+def test_refuses_a_payload_too_big_for_the_cage(calibration):
+  planner, phases, _, _ = _fly(
+      calibration, _payload(width_m=0.4),
+      PassageEstimate(width_m=0.9, centre_y_m=0.0, entrance_x_m=3.2))
+  assert planner.abort_reason == 'payload_too_large_for_cage'
+  assert 'grasp' not in phases
+
+
+def test_scouting_follows_the_papers_circle(calibration):
+  planner = planner_lib.MissionPlanner(calibration)
+  planner.start(0.0, np.array([0.0, 0.0, 0.565]), BRIEF)
+  t = 0.0
+  while planner.phase != 'scouting':
+    planner.step(t, None, None, np.zeros(4))
+    t += DT_S
+  p = planner.parameters
+  start = t
+  for _ in range(200):  # Never sees the payload: keeps circling.
+    planner.step(t, None, None, np.zeros(4))
+    position = planner.reference(t).position
+    assert np.hypot(position[0] - 2.0, position[1]) == pytest.approx(
+        p.scouting_radius_m)
+    assert position[2] == pytest.approx(p.flight_height_m)
+    t += DT_S
+  assert planner.phase == 'scouting'
+  assert t - start > p.scouting_min_time_s
