@@ -17,6 +17,16 @@ torques among the rotors as the paper's
 The saturation keeps roll and pitch first, then collective thrust, then yaw,
 which on a quadrotor has the least authority and matters least.
 
+At a 50 Hz control step the attitude loop trails a moving reference by a
+few control steps; feeding forward the tilt rate that the reference's jerk
+asks for removes most of that lag. The integrators see bounded errors, hold
+while the rotors saturate or while the error is closing fast anyway, and
+are clamped, so steps and take-offs do not wind them up.
+
+The controlled point is the 'position' observation, the IMU at the hub
+centre; the vehicle's centre of mass hangs below it (about 5 cm with the
+members open and no payload).
+
 Everything here reads the vehicle's observations and its calibration, never
 the simulator. Units: metres, seconds, kilograms, newtons, radians.
 """
@@ -74,15 +84,24 @@ class FlightGains:
   # gives a steady approach speed instead of a violent lunge.
   max_position_error_xy_m: float = 0.6
   max_position_error_z_m: float = 0.3
-  # Clamps of the integrators' contributions (m/s^2 and rad/s^2).
-  max_integrator_z_m_s2: float = 6.0
+  # Clamps of the integrators' contributions (m/s^2 and rad/s^2). The
+  # altitude one carries weight the mass leaves out: up to 2.2 kg of unknown
+  # payload on the bare vehicle, but little the other way, because a vehicle
+  # lighter than it thinks is rare while members pushing on the floor (a
+  # grasp) look just like it and must not wind the thrust down to nothing.
+  max_integrator_z_m_s2: float = 12.0
+  min_integrator_z_m_s2: float = -3.0
   max_integrator_xy_m_s2: float = 1.0
   max_integrator_attitude_rad_s2: float = 10.0
   # The integrators see at most this much error, so that a take-off or a
   # raw step does not wind them up while the errors are large.
-  max_integrated_error_z_m: float = 0.02
+  max_integrated_error_z_m: float = 0.05
   max_integrated_error_xy_m: float = 0.02
   max_integrated_error_attitude_rad: float = 0.02
+  # Nor do they integrate a position error that is already closing faster
+  # than this: the error will be gone without them (a step, a take-off),
+  # whereas an unknown load leaves a standing error.
+  max_integrating_closing_speed_m_s: float = 0.2
 
 
 @dataclasses.dataclass
@@ -186,7 +205,11 @@ def saturate_rotors(allocation, thrust_n, torques_nm, max_thrust_n,
 
 
 class FlightController:
-  """PID position-attitude controller of the quadrotor (paper, section II)."""
+  """PID position-attitude controller of the quadrotor (paper, section II).
+
+  After each call, `saturated` says whether the rotors could not give the
+  whole wrench asked of them.
+  """
 
   def __init__(self, calibration, gains=FlightGains()):
     self._gains = gains
@@ -249,16 +272,18 @@ class FlightController:
     rax, ray, raz = _floats(reference.acceleration)
     p, q, r = _floats(body_rates)
     roll, pitch, yaw = quaternion_to_euler(quaternion)
-    mass = self._mass_kg + extra_mass_kg
+    mass = max(self._mass_kg + extra_mass_kg, 0.1 * self._mass_kg)
     integral = self._integral
 
-    # Altitude: the paper's PID per unit mass, with feed-forward.
+    # Altitude: the paper's PID per unit mass, with feed-forward. The
+    # acceleration limits bound the motion asked for; the integral, which
+    # stands for weight the mass does not account for, comes on top.
     ez = rz - pz
-    ez_p = _clip(ez, g.max_position_error_z_m)
-    az = (g.kp_z * ez_p + g.kd_z * (rvz - vz) + raz
-          + _clip(g.ki_z * integral[0], g.max_integrator_z_m_s2))
-    az_clamped = min(max(az, -g.max_descent_accel_m_s2),
-                     g.max_climb_accel_m_s2)
+    az = (g.kp_z * _clip(ez, g.max_position_error_z_m) + g.kd_z * (rvz - vz)
+          + raz)
+    az = min(max(az, -g.max_descent_accel_m_s2), g.max_climb_accel_m_s2)
+    unknown_weight = min(max(g.ki_z * integral[0], g.min_integrator_z_m_s2),
+                         g.max_integrator_z_m_s2)
     # Lateral: PID to an acceleration, limited in size and in tilt.
     ex, ey = rx - px, ry - py
     ex_p, ey_p = _clip_norm(ex, ey, g.max_position_error_xy_m)
@@ -266,7 +291,7 @@ class FlightController:
           + _clip(g.ki_xy * integral[1], g.max_integrator_xy_m_s2))
     ay = (g.kp_xy * ey_p + g.kd_xy * (rvy - vy) + ray
           + _clip(g.ki_xy * integral[2], g.max_integrator_xy_m_s2))
-    lift = GRAVITY_M_S2 + az_clamped
+    lift = GRAVITY_M_S2 + az
     max_lateral = min(g.max_lateral_accel_m_s2,
                       lift * math.tan(g.max_tilt_rad))
     ax_c, ay_c = _clip_norm(ax, ay, max_lateral)
@@ -292,7 +317,7 @@ class FlightController:
     # Collective thrust: vertical force over the body z's vertical share.
     w, x, y, z = _floats(quaternion)
     tilt_cosine = max(1.0 - 2.0 * (x * x + y * y), _MIN_TILT_COSINE)
-    thrust = mass * lift / tilt_cosine
+    thrust = mass * (lift + unknown_weight) / tilt_cosine
 
     # Attitude PIDs, damped on the gyro's body rates; the P terms ask for
     # limited rates so that a large error is closed at a steady pace.
@@ -322,12 +347,15 @@ class FlightController:
     # whose command is saturated.
     if not integrate:
       dt_s = 0.0
-    vertical_saturated = thrust_sat or att_sat or az_clamped != az
-    if not vertical_saturated:
+    vertical_saturated = thrust_sat or att_sat
+    closing = g.max_integrating_closing_speed_m_s
+    if not vertical_saturated and _closing_speed(ez, vz - rvz) < closing:
       integral[0] += _clip(ez, g.max_integrated_error_z_m) * dt_s
     if not (lateral_saturated or vertical_saturated):
-      integral[1] += _clip(ex, g.max_integrated_error_xy_m) * dt_s
-      integral[2] += _clip(ey, g.max_integrated_error_xy_m) * dt_s
+      if _closing_speed(ex, vx - rvx) < closing:
+        integral[1] += _clip(ex, g.max_integrated_error_xy_m) * dt_s
+      if _closing_speed(ey, vy - rvy) < closing:
+        integral[2] += _clip(ey, g.max_integrated_error_xy_m) * dt_s
     max_att_error = g.max_integrated_error_attitude_rad
     if not att_sat:
       integral[3] += _clip(e_roll, max_att_error) * dt_s
@@ -335,8 +363,11 @@ class FlightController:
     if not (att_sat or yaw_sat):
       integral[5] += _clip(e_yaw, max_att_error) * dt_s
     # Clamp the stored states too, so they never hold more than they give.
-    integral[0] = _clip(integral[0], g.max_integrator_z_m_s2 / g.ki_z
-                        if g.ki_z else 0.0)
+    if g.ki_z:
+      integral[0] = min(max(integral[0], g.min_integrator_z_m_s2 / g.ki_z),
+                        g.max_integrator_z_m_s2 / g.ki_z)
+    else:
+      integral[0] = 0.0
     for k, (limit, gain) in enumerate(
         ((g.max_integrator_xy_m_s2, g.ki_xy),
          (g.max_integrator_xy_m_s2, g.ki_xy),
@@ -350,6 +381,11 @@ def _floats(values):
   if isinstance(values, np.ndarray):
     return values.tolist()
   return [float(v) for v in values]
+
+
+def _closing_speed(error, velocity_error):
+  """How fast |error| shrinks, with error = reference - position."""
+  return velocity_error if error > 0.0 else -velocity_error
 
 
 def _clip(value, limit):

@@ -1,0 +1,3 @@
+"""The scripted agent: perception, mission planner, grasp and flight control."""
+
+from entities import rendering as _rendering  # Must run before dm_control loads.
