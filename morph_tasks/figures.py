@@ -62,6 +62,10 @@ def atomic_write(path, write):
   os.close(handle)
   try:
     write(temp)
+    # mkstemp makes the file private; give it the mode a plain open() would.
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(temp, 0o666 & ~umask)
     os.replace(temp, path)
   except BaseException:
     if os.path.exists(temp):
