@@ -14,6 +14,7 @@ from dm_control.composer import variation
 from dm_control.composer.variation import distributions
 
 from entities.corridor import Corridor
+from entities.payloads import DEFAULT_MASS_KG
 from entities.payloads import PAYLOAD_SHAPES
 
 # Paper, Table I: pickup location x_o and drop-zone location x_g.
@@ -42,7 +43,7 @@ class WorldLayout:
   drop_y_m: object = 0.0
   payload_size_m: object = 0.2
   payload_length_m: object = 0.3
-  payload_mass_kg: object = None  # None: the shape's default mass.
+  payload_mass_kg: object = None  # None: the default mass of the shape drawn.
   payload_friction: object = 0.9
   payload_yaw_rad: object = 0.0
 
@@ -56,6 +57,8 @@ class WorldLayout:
         values[field.name] = str(values[field.name])
       elif values[field.name] is not None:
         values[field.name] = float(values[field.name])
+    if values['payload_mass_kg'] is None:
+      values['payload_mass_kg'] = DEFAULT_MASS_KG[values['payload_shape']]
     return WorldLayout(**values)
 
   def as_dict(self):

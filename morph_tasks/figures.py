@@ -80,6 +80,8 @@ def _format(value):
     return 'yes' if value else 'no'
   if isinstance(value, str):
     return value
+  if isinstance(value, int):
+    return str(value)
   return f'{value:.2f}' if abs(value) >= 0.01 or value == 0 else f'{value:.3f}'
 
 

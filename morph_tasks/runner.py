@@ -154,7 +154,7 @@ def episode_metrics(task, trace, agent=None):
   return dict(
       success=success,
       failure_reason=None if success else _failure_reason(task, agent),
-      mission_time_s=float(end_s),
+      mission_time_s=round(float(end_s), 3),
       rms_position_error_m=(metrics_lib.rms_position_error(reference, actual)
                             if has_reference else None),
       max_x_overshoot_m=(metrics_lib.max_overshoot(reference, actual, 0)

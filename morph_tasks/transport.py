@@ -14,7 +14,7 @@ from dm_control.composer.observation import observable
 from dm_control.composer.variation import distributions
 
 from arenas.transport import TransportArena
-from entities.payloads import DEFAULT_MASS_KG, Payload
+from entities.payloads import Payload
 from entities.quadcopter import MorphingQuadcopter
 
 PHYSICS_TIMESTEP_S = 0.002
@@ -175,8 +175,7 @@ class Transport(composer.Task):
     world = self._arena.current
     self._payload.set_parameters(
         shape=world.payload_shape, size_m=world.payload_size_m, length_m=world.payload_length_m,
-        mass_kg=(world.payload_mass_kg if world.payload_mass_kg is not None
-                 else DEFAULT_MASS_KG[world.payload_shape]),
+        mass_kg=world.payload_mass_kg,
         friction=world.payload_friction)
 
   def initialize_episode(self, physics, random_state):
