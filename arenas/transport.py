@@ -128,9 +128,10 @@ class TransportArena(composer.Arena):
         'geom', name='drop_zone', type='cylinder',
         size=(DROP_ZONE_RADIUS_M, 0.001), rgba=DROP_ZONE_RGBA,
         contype=0, conaffinity=0)
-    # Overview for figures: from the south wall, looking across the hall.
-    root.worldbody.add('camera', name='overview', pos=(2.5, -2.9, 3.3),
-                       xyaxes=(1, 0, 0, 0, 0.75, 0.66), fovy=75)
+    # Overview for figures: from above the start, looking down the hall.
+    root.worldbody.add('camera', name='overview', pos=(-1.3, -2.7, 3.0),
+                       xyaxes=(0.555, -0.832, 0, 0.372, 0.248, 0.895),
+                       fovy=60)
     self._corridor = Corridor(width_m=0.6, length_m=0.8, entrance_x_m=3.2,
                               arena_half_width_m=ARENA_HALF_WIDTH_M)
     self.attach(self._corridor)
