@@ -33,6 +33,9 @@ VEHICLE_START_XY_M = (0.0, 0.0)
 _DIVERGENCE_WARNINGS = np.array([int(mujoco.mjtWarning.mjWARN_BADQACC),
                                  int(mujoco.mjtWarning.mjWARN_BADQPOS)])
 WALL_CLEARANCE_HORIZON_M = 0.6  # Measure clearance only this close to the walls.
+# Slack on the bounding-sphere test that skips far geom pairs (m); far above
+# mj_geomDistance's solver tolerance.
+_CLEARANCE_BOUND_MARGIN_M = 1e-4
 
 
 @dataclasses.dataclass
@@ -229,42 +232,50 @@ class Transport(composer.Task):
                                      self._payload_geom_id)
     self._geom_distance_fromto = np.zeros(6)
     self._contact_wrench = np.zeros(6)
+    # Raw indices, so the hooks read MjData arrays without bindings.
+    self._vehicle_body_id = int(self._vehicle_body.element_id)
+    self._tip_point_ids = np.array(self._tip_points.element_id)
+    # Geom-pair tables: contacts are classified by one lookup, not np.isin.
+    floor, payload = [self._floor_geom_id], [self._payload_geom_id]
+    self._wall_mover_pairs = _pair_table(model.ngeom, self._wall_geom_ids,
+                                         self._mover_geom_ids)
+    self._payload_floor_pairs = _pair_table(model.ngeom, payload, floor)
+    self._payload_vehicle_pairs = _pair_table(model.ngeom, payload,
+                                              self._vehicle_geom_ids)
+    self._hull_floor_pairs = _pair_table(model.ngeom, self._hull_geom_ids,
+                                         floor)
+    self._wall_half_sizes = physics.model.geom_size[self._wall_geom_ids].copy()
+    self._mover_rbound = physics.model.geom_rbound[self._mover_geom_ids].copy()
 
   # -- Hooks ----------------------------------------------------------------
 
   def after_substep(self, physics, random_state):
     # Count every onset of wall contact, which a control-rate check could
-    # miss; vectorised so the hook stays cheap.
-    ncon = physics.data.ncon
-    touching = False
-    if ncon:
-      contact = physics.data.contact
-      g1, g2 = contact.geom1[:ncon], contact.geom2[:ncon]
-      touching = bool(np.any(
-          (np.isin(g1, self._wall_geom_ids) & np.isin(g2, self._mover_geom_ids))
-          | (np.isin(g2, self._wall_geom_ids)
-             & np.isin(g1, self._mover_geom_ids))))
+    # miss. This runs every physics step: one table lookup, no Python loop.
+    geoms = physics.data.ptr.contact.geom
+    touching = bool(self._wall_mover_pairs[geoms[:, 0], geoms[:, 1]].any())
     if touching and not self._wall_touching:
       self._wall_contacts += 1
     self._wall_touching = touching
 
   def after_step(self, physics, random_state):
-    data = physics.data
-    com = self._vehicle_body.subtree_com.copy()
-    xmat = self._vehicle_body.xmat.reshape(3, 3)
-    tilt = float(np.arccos(np.clip(xmat[2, 2], -1.0, 1.0)))
-    tips = self._tip_points.xpos.copy()
-    payload_pos = self._payload_geom.xpos.copy()
+    data = physics.data.ptr
+    body = self._vehicle_body_id
+    com = data.subtree_com[body].copy()
+    tilt = float(np.arccos(np.clip(data.xmat[body, 8], -1.0, 1.0)))
+    tips = data.site_xpos[self._tip_point_ids]  # Fancy indexing: a copy.
+    payload_pos = data.geom_xpos[self._payload_geom_id].copy()
     payload_vel = self._payload_velocity(physics)
-    contacts = self._contact_summary(physics)
+    contact_geoms = data.contact.geom  # (ncon, 2)
+    contacts = self._contact_summary(contact_geoms)
     self._update_wall_clearance(physics, com)
     airborne = (payload_pos[2] > self._payload.resting_height_m
                 + LIFTED_CLEARANCE_M and not contacts['payload_floor'])
-    self._log.append(time_s=float(data.time), hub=self._vehicle_body.xpos.copy(),
+    self._log.append(time_s=float(data.time), hub=data.xpos[body].copy(),
                      com=com, tilt=tilt, tips=tips, payload=payload_pos,
                      payload_held=contacts['payload_vehicle'],
                      payload_airborne=airborne,
-                     grip_force_n=self._grip_force_n(physics))
+                     grip_force_n=self._grip_force_n(physics, contact_geoms))
     self._update_progress(physics, com, tilt, payload_pos, payload_vel,
                           contacts)
 
@@ -275,51 +286,58 @@ class Transport(composer.Task):
                              vel, 0)
     return vel[3:]
 
-  def _grip_force_n(self, physics):
+  def _grip_force_n(self, physics, geoms):
     """Sum of the normal forces between the payload and the vehicle."""
-    data = physics.data
-    ncon = data.ncon
-    if not ncon:
-      return 0.0
-    g1, g2 = data.contact.geom1[:ncon], data.contact.geom2[:ncon]
-    payload = self._payload_geom_id
     involved = np.flatnonzero(
-        ((g1 == payload) & np.isin(g2, self._vehicle_geom_ids))
-        | ((g2 == payload) & np.isin(g1, self._vehicle_geom_ids)))
+        self._payload_vehicle_pairs[geoms[:, 0], geoms[:, 1]])
     total = 0.0
     for i in involved:
-      mujoco.mj_contactForce(physics.model.ptr, data.ptr, int(i),
+      mujoco.mj_contactForce(physics.model.ptr, physics.data.ptr, int(i),
                              self._contact_wrench)
       total += self._contact_wrench[0]
     return float(total)
 
-  def _contact_summary(self, physics):
-    ncon = physics.data.ncon
-    contact = physics.data.contact
-    g1, g2 = contact.geom1[:ncon], contact.geom2[:ncon]
-    floor = self._floor_geom_id
-    payload = self._payload_geom_id
-
-    def any_pair(a_ids, b_ids):
-      return bool(np.any((np.isin(g1, a_ids) & np.isin(g2, b_ids))
-                         | (np.isin(g2, a_ids) & np.isin(g1, b_ids))))
-
+  def _contact_summary(self, geoms):
+    g1, g2 = geoms[:, 0], geoms[:, 1]
     return dict(
-        payload_floor=any_pair([payload], [floor]),
-        payload_vehicle=any_pair([payload], self._vehicle_geom_ids),
-        hull_floor=any_pair(self._hull_geom_ids, [floor]))
+        payload_floor=bool(self._payload_floor_pairs[g1, g2].any()),
+        payload_vehicle=bool(self._payload_vehicle_pairs[g1, g2].any()),
+        hull_floor=bool(self._hull_floor_pairs[g1, g2].any()))
 
   def _update_wall_clearance(self, physics, com):
     corridor = self._arena.corridor
     if not (corridor.entrance_x_m - WALL_CLEARANCE_HORIZON_M < com[0]
             < corridor.exit_x_m + WALL_CLEARANCE_HORIZON_M):
       return
-    for wall in self._wall_geom_ids:
-      for geom in self._mover_geom_ids:
-        distance = mujoco.mj_geomDistance(
-            physics.model.ptr, physics.data.ptr, int(wall), int(geom),
-            WALL_CLEARANCE_HORIZON_M, self._geom_distance_fromto)
-        self._min_wall_clearance_m = min(self._min_wall_clearance_m, distance)
+    # mj_geomDistance caps at the horizon, so the minimum is at most that.
+    # It is needed only for the pairs that might beat the minimum so far:
+    # a geom clear of a wall box is no nearer than its centre's distance to
+    # the box less its bounding radius, and pairs whose bound is no better
+    # are skipped. The bound fails only for geoms inside a box (negative
+    # distances), so those pairs are always measured; the margin covers the
+    # distance solver's tolerance.
+    best = min(self._min_wall_clearance_m, WALL_CLEARANCE_HORIZON_M)
+    bounds = self._wall_distance_lower_bounds(physics)
+    measure = bounds < max(best, 0.0) + _CLEARANCE_BOUND_MARGIN_M
+    for wall, mover in np.argwhere(measure):
+      distance = mujoco.mj_geomDistance(
+          physics.model.ptr, physics.data.ptr,
+          int(self._wall_geom_ids[wall]), int(self._mover_geom_ids[mover]),
+          WALL_CLEARANCE_HORIZON_M, self._geom_distance_fromto)
+      best = min(best, distance)
+    self._min_wall_clearance_m = best
+
+  def _wall_distance_lower_bounds(self, physics):
+    """(walls, movers): distance of each mover's bounding sphere to each wall."""
+    data = physics.data.ptr
+    walls = self._wall_geom_ids
+    centres = data.geom_xpos[self._mover_geom_ids]
+    offsets = centres[None, :, :] - data.geom_xpos[walls][:, None, :]
+    # Into each box's frame: local = R^T (p - c).
+    local = np.einsum('wij,wmi->wmj', data.geom_xmat[walls].reshape(-1, 3, 3),
+                      offsets)
+    outside = np.maximum(np.abs(local) - self._wall_half_sizes[:, None, :], 0)
+    return np.linalg.norm(outside, axis=-1) - self._mover_rbound[None, :]
 
   def _update_progress(self, physics, com, tilt, payload_pos, payload_vel,
                        contacts):
@@ -360,7 +378,8 @@ class Transport(composer.Task):
       away = np.hypot(com[0] - payload_pos[0],
                       com[1] - payload_pos[1]) > EXIT_DISTANCE_M
       stable = (tilt < EXIT_MAX_TILT_RAD and com[2] > EXIT_MIN_ALTITUDE_M
-                and np.linalg.norm(self._vehicle_body.cvel[3:])
+                and np.linalg.norm(
+                    physics.data.ptr.cvel[self._vehicle_body_id, 3:])
                 < EXIT_MAX_SPEED_M_S)
       if away and stable:
         progress.exited = True
@@ -408,6 +427,13 @@ class Transport(composer.Task):
   def min_wall_clearance_m(self):
     return (None if not np.isfinite(self._min_wall_clearance_m)
             else float(self._min_wall_clearance_m))
+
+
+def _pair_table(ngeom, a_ids, b_ids):
+  """(ngeom, ngeom) bools: True where one geom is in a and the other in b."""
+  table = np.zeros((ngeom, ngeom), dtype=bool)
+  table[np.ix_(np.asarray(a_ids, int), np.asarray(b_ids, int))] = True
+  return table | table.T
 
 
 def _nominal(value):
