@@ -19,6 +19,7 @@ import numpy as np
 from dm_control import composer
 from dm_control import mjcf
 from dm_control.composer.observation import observable
+from dm_control.mujoco import engine
 
 # Paper, Table I: u_max, the maximum force of one rotor.
 U_MAX_N = 15.0
@@ -499,6 +500,28 @@ class MorphingQuadcopter(composer.Entity):
         morph_servo_max_force=MORPH_SERVO_MAX_FORCE)
 
 
+class PerceptionCamera(observable.MJCFCamera):
+  """An `MJCFCamera` that keeps one renderer per physics, not one per frame.
+
+  dm_control's `MJCFCamera` renders through `physics.render`, which builds
+  and frees a MuJoCo scene for every frame: about as long as drawing a small
+  image in software GL. The pixels are the same either way.
+  """
+
+  def _callable(self, physics):
+    camera = engine.Camera(physics, height=self.height, width=self.width,
+                           camera_id=self._mjcf_element.full_identifier)
+
+    def get_observation():
+      pixels = camera.render(depth=self.depth, segmentation=self.segmentation,
+                             scene_option=self.scene_option,
+                             render_flag_overrides=self.render_flag_overrides)
+      # The renderer reuses its buffer: hand out a copy.
+      return np.array(np.atleast_3d(pixels))
+
+    return get_observation
+
+
 class MorphingQuadcopterObservables(composer.Observables):
   """State-estimator, IMU, tip-force, morph-state and camera observables."""
 
@@ -539,7 +562,7 @@ class MorphingQuadcopterObservables(composer.Observables):
     return self._sensor('morph_state')
 
   def _camera(self, element):
-    return observable.MJCFCamera(
+    return PerceptionCamera(
         element, height=CAMERA_HEIGHT_PX, width=CAMERA_WIDTH_PX,
         update_interval=CAMERA_UPDATE_INTERVAL_STEPS,
         render_flag_overrides={'shadow': False, 'reflection': False,
