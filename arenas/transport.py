@@ -64,6 +64,13 @@ class WorldLayout:
   def as_dict(self):
     return dataclasses.asdict(self)
 
+  @property
+  def is_fixed(self):
+    """True when no field is a variation: every draw gives the same world."""
+    # `variation.evaluate` calls whatever is callable, so that is the test.
+    return not any(callable(getattr(self, field.name))
+                   for field in dataclasses.fields(self))
+
 
 # Paper, Table I and II: payload at x_o, drop zone at x_g, a 0.60 m passage
 # for box and cylinder and 0.69 m for the sphere (set by the task).

@@ -183,4 +183,8 @@ def load(name, seed=None, **overrides):
   return composer.Environment(
       task, time_limit=task.time_limit_s, random_state=seed,
       raise_exception_on_physics_error=False,
-      strip_singleton_obs_buffer_dim=True)
+      strip_singleton_obs_buffer_dim=True,
+      # A fixed world compiles to the same model every episode: compile it
+      # once (on the first reset) instead of on every reset. Drawing a fixed
+      # layout takes nothing from the random state, so episodes are the same.
+      recompile_mjcf_every_episode=not layout.is_fixed)
