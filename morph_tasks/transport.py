@@ -198,15 +198,17 @@ class Transport(composer.Task):
         quaternion=(np.cos(half_yaw), 0.0, 0.0, np.sin(half_yaw)))
     self._payload.set_velocity(physics, velocity=np.zeros(3),
                                angular_velocity=np.zeros(3))
-    self._bind(physics)
     self._progress = Progress()
     self._log = _EpisodeLog()
     self._wall_touching = False
     self._wall_contacts = 0
     self._min_wall_clearance_m = np.inf
 
+  def after_compile(self, physics, random_state):
+    self._bind(physics)
+
   def _bind(self, physics):
-    """Binds what the hooks read, once per episode."""
+    """Binds what the hooks read, once per compiled model."""
     model = physics.model
     self._vehicle_body = physics.bind(self._vehicle.body)
     self._tip_points = physics.bind(self._vehicle.tip_points)
@@ -235,15 +237,15 @@ class Transport(composer.Task):
     # Raw indices, so the hooks read MjData arrays without bindings.
     self._vehicle_body_id = int(self._vehicle_body.element_id)
     self._tip_point_ids = np.array(self._tip_points.element_id)
-    # Geom-pair tables: contacts are classified by one lookup, not np.isin.
+    # Sets of geom pairs (both orders): a contact is classified by a set
+    # lookup, not np.isin. For the few contacts there are, set operations on
+    # Python tuples beat numpy's per-call overhead several times over.
     floor, payload = [self._floor_geom_id], [self._payload_geom_id]
-    self._wall_mover_pairs = _pair_table(model.ngeom, self._wall_geom_ids,
-                                         self._mover_geom_ids)
-    self._payload_floor_pairs = _pair_table(model.ngeom, payload, floor)
-    self._payload_vehicle_pairs = _pair_table(model.ngeom, payload,
-                                              self._vehicle_geom_ids)
-    self._hull_floor_pairs = _pair_table(model.ngeom, self._hull_geom_ids,
-                                         floor)
+    self._wall_mover_pairs = _pair_set(self._wall_geom_ids,
+                                       self._mover_geom_ids)
+    self._payload_floor_pairs = _pair_set(payload, floor)
+    self._payload_vehicle_pairs = _pair_set(payload, self._vehicle_geom_ids)
+    self._hull_floor_pairs = _pair_set(self._hull_geom_ids, floor)
     self._wall_half_sizes = physics.model.geom_size[self._wall_geom_ids].copy()
     self._mover_rbound = physics.model.geom_rbound[self._mover_geom_ids].copy()
 
@@ -251,9 +253,9 @@ class Transport(composer.Task):
 
   def after_substep(self, physics, random_state):
     # Count every onset of wall contact, which a control-rate check could
-    # miss. This runs every physics step: one table lookup, no Python loop.
-    geoms = physics.data.ptr.contact.geom
-    touching = bool(self._wall_mover_pairs[geoms[:, 0], geoms[:, 1]].any())
+    # miss. This runs every physics step, so it is one set operation.
+    touching = not self._wall_mover_pairs.isdisjoint(
+        _contact_pairs(physics))
     if touching and not self._wall_touching:
       self._wall_contacts += 1
     self._wall_touching = touching
@@ -266,8 +268,8 @@ class Transport(composer.Task):
     tips = data.site_xpos[self._tip_point_ids]  # Fancy indexing: a copy.
     payload_pos = data.geom_xpos[self._payload_geom_id].copy()
     payload_vel = self._payload_velocity(physics)
-    contact_geoms = data.contact.geom  # (ncon, 2)
-    contacts = self._contact_summary(contact_geoms)
+    contact_pairs = _contact_pairs(physics)
+    contacts = self._contact_summary(contact_pairs)
     self._update_wall_clearance(physics, com)
     airborne = (payload_pos[2] > self._payload.resting_height_m
                 + LIFTED_CLEARANCE_M and not contacts['payload_floor'])
@@ -275,7 +277,7 @@ class Transport(composer.Task):
                      com=com, tilt=tilt, tips=tips, payload=payload_pos,
                      payload_held=contacts['payload_vehicle'],
                      payload_airborne=airborne,
-                     grip_force_n=self._grip_force_n(physics, contact_geoms))
+                     grip_force_n=self._grip_force_n(physics, contact_pairs))
     self._update_progress(physics, com, tilt, payload_pos, payload_vel,
                           contacts)
 
@@ -286,23 +288,23 @@ class Transport(composer.Task):
                              vel, 0)
     return vel[3:]
 
-  def _grip_force_n(self, physics, geoms):
+  def _grip_force_n(self, physics, contact_pairs):
     """Sum of the normal forces between the payload and the vehicle."""
-    involved = np.flatnonzero(
-        self._payload_vehicle_pairs[geoms[:, 0], geoms[:, 1]])
     total = 0.0
-    for i in involved:
+    for i, pair in enumerate(contact_pairs):
+      if pair not in self._payload_vehicle_pairs:
+        continue
       mujoco.mj_contactForce(physics.model.ptr, physics.data.ptr, int(i),
                              self._contact_wrench)
       total += self._contact_wrench[0]
     return float(total)
 
-  def _contact_summary(self, geoms):
-    g1, g2 = geoms[:, 0], geoms[:, 1]
+  def _contact_summary(self, contact_pairs):
     return dict(
-        payload_floor=bool(self._payload_floor_pairs[g1, g2].any()),
-        payload_vehicle=bool(self._payload_vehicle_pairs[g1, g2].any()),
-        hull_floor=bool(self._hull_floor_pairs[g1, g2].any()))
+        payload_floor=not self._payload_floor_pairs.isdisjoint(contact_pairs),
+        payload_vehicle=not self._payload_vehicle_pairs.isdisjoint(
+            contact_pairs),
+        hull_floor=not self._hull_floor_pairs.isdisjoint(contact_pairs))
 
   def _update_wall_clearance(self, physics, com):
     corridor = self._arena.corridor
@@ -429,11 +431,15 @@ class Transport(composer.Task):
             else float(self._min_wall_clearance_m))
 
 
-def _pair_table(ngeom, a_ids, b_ids):
-  """(ngeom, ngeom) bools: True where one geom is in a and the other in b."""
-  table = np.zeros((ngeom, ngeom), dtype=bool)
-  table[np.ix_(np.asarray(a_ids, int), np.asarray(b_ids, int))] = True
-  return table | table.T
+def _pair_set(a_ids, b_ids):
+  """Every (geom, geom) pair with one in a and the other in b, both orders."""
+  pairs = {(int(a), int(b)) for a in a_ids for b in b_ids}
+  return frozenset(pairs | {(b, a) for a, b in pairs})
+
+
+def _contact_pairs(physics):
+  """The (geom1, geom2) of each active contact, as a list of tuples."""
+  return list(map(tuple, physics.data.ptr.contact.geom.tolist()))
 
 
 def _nominal(value):
