@@ -8,12 +8,12 @@ import dataclasses
 import numbers
 
 import numpy as np
-from dm_control import composer
 from dm_control.composer.variation import distributions
 
 from arenas.transport import PAPER_LAYOUT, random_layout
 from entities import quadcopter
 from entities.payloads import PAYLOAD_SHAPES
+from morph_tasks import environment
 from morph_tasks.transport import Transport
 
 # Paper, Table II: the narrowest corridor passed, per payload.
@@ -176,11 +176,12 @@ def load(name, seed=None, **overrides):
     **overrides: world parameters to fix, see `OVERRIDES`.
 
   Returns:
-    A `composer.Environment`.
+    A `composer.Environment` (`environment.Environment`, whose physics
+    steps with less overhead).
   """
   layout = layout_for(name, **overrides)
   task = Transport(layout=layout)
-  return composer.Environment(
+  return environment.Environment(
       task, time_limit=task.time_limit_s, random_state=seed,
       raise_exception_on_physics_error=False,
       strip_singleton_obs_buffer_dim=True,

@@ -1,0 +1,55 @@
+"""The environment the tasks run in: composer's, with a leaner physics step.
+
+dm_control's `Physics.step` does `mj_step2; mj_step1` (the legacy step, which
+leaves positions, velocities and contacts in step with the new state) inside
+a generator-based context manager that checks MuJoCo's warning counters, and
+reaches the model through a chain of wrapper properties. On this model that
+costs about half as much again as the step itself, on every physics step.
+`Physics` here makes the same two calls and the same warning check, inline;
+the states, the warnings and the errors are the same. `Environment` is
+`composer.Environment` building that `Physics` when it compiles the model.
+"""
+
+import mujoco
+import numpy as np
+from dm_control import composer
+from dm_control import mjcf
+
+_RK4 = int(mujoco.mjtIntegrator.mjINT_RK4)
+
+
+class Physics(mjcf.Physics):
+  """`mjcf.Physics` whose single legacy step skips the Python overhead."""
+
+  def step(self, nstep=1):
+    model, data = self.model.ptr, self.data.ptr
+    if (nstep != 1 or not self.legacy_step
+        or model.opt.integrator == _RK4):
+      return super().step(nstep)
+    # What `check_invalid_state` does, without the context manager.
+    warnings, before = self._warnings, self._warnings_before
+    np.copyto(before, warnings)
+    # The legacy step for Euler and implicit integrators, as dm_control's.
+    mujoco.mj_step2(model, data)
+    mujoco.mj_step1(model, data)
+    if (warnings > before).any():
+      self._report_new_warnings(before.copy())
+
+  def _report_new_warnings(self, counts_before):
+    """Raises or logs exactly as dm_control's `check_invalid_state` does."""
+    counts_after = self._warnings.copy()
+    self._warnings[:] = counts_before
+    with self.check_invalid_state():
+      self._warnings[:] = counts_after
+
+
+class Environment(composer.Environment):
+  """`composer.Environment` stepping the `Physics` above."""
+
+  def _recompile_physics(self):
+    # composer.Environment._recompile_physics, with this module's Physics.
+    physics = getattr(self, '_physics', None)
+    if physics:
+      physics.free()
+    self._physics = Physics.from_mjcf_model(self._task.root_entity.mjcf_model)
+    self._physics.legacy_step = self._legacy_step
