@@ -8,6 +8,12 @@ costs about half as much again as the step itself, on every physics step.
 `Physics` here makes the same two calls and the same warning check, inline;
 the states, the warnings and the errors are the same. `Environment` is
 `composer.Environment` building that `Physics` when it compiles the model.
+
+With `recompile_mjcf_every_episode=False` composer still compiles once more
+on the first reset, after `initialize_episode_mjcf`, and so builds a second
+Physics and a second rendering context for the same model. `Environment`
+compares the model's XML with the one it compiled and keeps the Physics
+when they match.
 """
 
 import mujoco
@@ -44,12 +50,29 @@ class Physics(mjcf.Physics):
 
 
 class Environment(composer.Environment):
-  """`composer.Environment` stepping the `Physics` above."""
+  """`composer.Environment` stepping the `Physics` above.
+
+  Takes composer's arguments by keyword.
+  """
+
+  def __init__(self, task, **kwargs):
+    # Set before composer's constructor compiles the model the first time.
+    self._keep_unchanged_model = not kwargs.get(
+        'recompile_mjcf_every_episode', True)
+    self._compiled_source = None
+    super().__init__(task, **kwargs)
 
   def _recompile_physics(self):
-    # composer.Environment._recompile_physics, with this module's Physics.
+    mjcf_model = self._task.root_entity.mjcf_model
     physics = getattr(self, '_physics', None)
+    source = None
+    if self._keep_unchanged_model:
+      source = (mjcf_model.to_xml_string(), mjcf_model.get_assets())
+      if physics is not None and source == self._compiled_source:
+        return  # The same model: keep its Physics (reset() resets the state).
+    # composer.Environment._recompile_physics, with this module's Physics.
     if physics:
       physics.free()
-    self._physics = Physics.from_mjcf_model(self._task.root_entity.mjcf_model)
+    self._physics = Physics.from_mjcf_model(mjcf_model)
     self._physics.legacy_step = self._legacy_step
+    self._compiled_source = source

@@ -76,6 +76,8 @@ class Transport(composer.Task):
     self._arena = TransportArena(layout=layout)
     self._vehicle = MorphingQuadcopter()
     self._payload = Payload(shape=self._arena.current.payload_shape)
+    # The model built now is then the first episode's, if the world is fixed.
+    self._fit_payload_to_world()
     self._arena.add_free_entity(self._vehicle)
     self._arena.add_free_entity(self._payload)
     self._time_limit_s = time_limit_s
@@ -175,6 +177,10 @@ class Transport(composer.Task):
 
   def initialize_episode_mjcf(self, random_state):
     self._arena.regenerate(random_state)
+    self._fit_payload_to_world()
+
+  def _fit_payload_to_world(self):
+    """Gives the payload the current world's shape, size, mass, friction."""
     world = self._arena.current
     self._payload.set_parameters(
         shape=world.payload_shape, size_m=world.payload_size_m, length_m=world.payload_length_m,
