@@ -32,14 +32,17 @@ class Physics(mjcf.Physics):
     if (nstep != 1 or not self.legacy_step
         or model.opt.integrator == _RK4):
       return super().step(nstep)
-    # What `check_invalid_state` does, without the context manager.
-    warnings, before = self._warnings, self._warnings_before
-    np.copyto(before, warnings)
+    # What `check_invalid_state` does, without the context manager: the
+    # counters are compared as bytes, and only if they moved, as numbers.
+    warnings = self._warnings
+    before = warnings.tobytes()
     # The legacy step for Euler and implicit integrators, as dm_control's.
     mujoco.mj_step2(model, data)
     mujoco.mj_step1(model, data)
-    if (warnings > before).any():
-      self._report_new_warnings(before.copy())
+    if warnings.tobytes() != before:
+      counts_before = np.frombuffer(before, dtype=warnings.dtype).copy()
+      if (warnings > counts_before).any():
+        self._report_new_warnings(counts_before)
 
   def _report_new_warnings(self, counts_before):
     """Raises or logs exactly as dm_control's `check_invalid_state` does."""
