@@ -75,8 +75,10 @@ CAMERA_HEIGHT_PX = 96
 DOWN_CAMERA_FOVY_DEG = 70.0
 FRONT_CAMERA_FOVY_DEG = 70.0
 # The front camera looks ahead and down so it sees where the walls meet the
-# floor, which gives their distance from one RGB image.
-FRONT_CAMERA_PITCH_DOWN_DEG = 25.0
+# floor, which gives their distance from one RGB image. At 45 degrees (view
+# 10-80 degrees below the horizon) it sees that line from 1.0-1.6 m up and
+# 0.8-2.0 m before the barrier, with rows of wall above it.
+FRONT_CAMERA_PITCH_DOWN_DEG = 45.0
 DOWN_CAMERA_POS_M = (0.0, 0.0, -HUB_HALF_SIZE_M[2] - 0.005)
 FRONT_CAMERA_POS_M = (HUB_HALF_SIZE_M[0] + 0.005, 0.0, 0.0)
 # Perception cameras refresh every this many physics steps (5 Hz at 2 ms).
