@@ -56,6 +56,7 @@ class PlannerParameters:
   localized_spread_m: float = 0.02
   alignment_settle_s: float = 0.8
   passage_view_distance_m: float = 1.2
+  passage_search_back_off_m: float = 0.5
   passage_settle_s: float = 0.8
   passage_detections: int = 3
   # The tips meet the payload this fraction of its height above the floor:
@@ -230,16 +231,20 @@ class MissionPlanner:
       return
     passage = self._passage_estimate()
     if passage is None:
-      # Not seen yet: head for the brief's drop line and look on the way.
-      view_x = self._end_state().position[0] + self._p.passage_view_distance_m
+      # Not seen yet: back off a little, facing the barrier, to widen the
+      # front camera's view of its base.
+      view_x = self._end_state().position[0] - self._p.passage_search_back_off_m
       view_y = self._end_state().position[1]
     else:
       view_x = passage.entrance_x_m - self._p.passage_view_distance_m
       view_y = passage.centre_y_m
     goal = np.array([view_x, view_y, self._p.flight_height_m])
     self._passage_detections = []
+    # Face +x again: the front camera then looks straight at the passage,
+    # and the closed members stand square to its walls.
     self._enter('transport', time_s,
-                self._move(self._end_state(), goal, time_s, carrying=True))
+                self._move(self._end_state(), goal, time_s, yaw_rad=0.0,
+                           carrying=True))
 
   def _step_transport(self, time_s, tip_forces_n):
     del tip_forces_n
@@ -260,7 +265,8 @@ class MissionPlanner:
                        passage.centre_y_m, self._p.flight_height_m])
       self._passage_detections = []
       self._enter('transport', time_s,
-                  self._move(self._end_state(), goal, time_s, carrying=True))
+                  self._move(self._end_state(), goal, time_s, yaw_rad=0.0,
+                             carrying=True))
       return
     # Straight along the centre line until level with the drop zone: the
     # task keeps the zone clear of the exit, so the turn happens outside.

@@ -80,9 +80,13 @@ def test_references_are_smooth_and_planned_ahead(calibration):
   # The velocity is the derivative of the position (a consistent plan).
   np.testing.assert_allclose(np.diff(positions, axis=0) / DT_S,
                              (velocities[1:] + velocities[:-1]) / 2, atol=0.02)
-  # It flies the passage on the estimated centre line.
+  # It flies the passage on the estimated centre line, facing along it,
+  # though it turned to the payload's yaw to grasp it.
   passage_x = (positions[:, 0] > 3.2) & (positions[:, 0] < 4.0)
   np.testing.assert_allclose(positions[passage_x, 1], 0.1, atol=1e-6)
+  yaws = np.array([r.yaw_rad for r in references])
+  assert np.max(np.abs(yaws)) == pytest.approx(0.1)
+  np.testing.assert_allclose(yaws[passage_x], 0.0, atol=1e-9)
 
 
 def test_no_lift_off_without_grip_force(calibration):
