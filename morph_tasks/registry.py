@@ -63,6 +63,9 @@ OVERRIDES = {
                                low_inclusive=False, unit=' m'),)),
     'corridor_length': (('corridor_length_m',), (_Range(0.1, 2.0, unit=' m'),)),
     'corridor_x': (('corridor_x_m',), (_Range(2.5, 4.5, unit=' m'),)),
+    # Beyond SPEC's list: the payload's heading, for sweeps of alignment.
+    'payload_yaw': (('payload_yaw_rad',),
+                    (_Range(-np.pi / 2, np.pi / 2, unit=' rad'),)),
 }
 # Keep this much floor between the payload, the barrier and the drop zone.
 MIN_GAP_TO_BARRIER_M = 0.4
