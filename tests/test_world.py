@@ -447,6 +447,16 @@ class TestOverrides:
     np.testing.assert_allclose(physics.bind(task.arena.drop_zone).xpos[:2],
                                (5.5, -0.6), atol=1e-9)
 
+  def test_payload_yaw_turns_the_payload(self, make_env):
+    """payload_yaw sets the payload's heading about the vertical."""
+    env = make_env('paper_cylinder', payload_yaw=0.4)
+    env.reset()
+    xmat = env.physics.bind(env.task.payload.geom).xmat.reshape(3, 3)
+    # The cylinder's axis lies along its geom z, horizontal.
+    axis = xmat[:, 2]
+    assert axis[2] == pytest.approx(0.0, abs=1e-6)
+    assert np.arctan2(axis[1], axis[0]) == pytest.approx(0.4, abs=1e-6)
+
   def test_overrides_pin_procedural_draws(self, make_env):
     """On a procedural task an override holds in every episode's draw."""
     env = make_env('random_any', corridor_width=0.8, payload_mass=0.7)
@@ -486,6 +496,7 @@ class TestOverrides:
       (dict(pickup_xy=2.0), ['pickup_xy', 'pair']),
       (dict(pickup_xy=(2.0,)), ['pickup_xy', 'pair']),
       (dict(pickup_xy=(2.0, 0.0, 0.0)), ['pickup_xy', 'pair']),
+      (dict(payload_yaw=2.0), ['payload_yaw']),
   ])
   def test_bad_override_raises_before_building(self, nothing_built, overrides,
                                                fragments):
