@@ -50,21 +50,33 @@ from dm_control.composer.observation.observable import mjcf as observable_mjcf
 from morph_tasks import registry
 from morph_tasks import runner
 
-_TASK = flags.DEFINE_string('task', 'paper_box', 'Task of the mission and of '
-                            'the raw and env measurements.')
-_SEED = flags.DEFINE_integer('seed', 0, 'Seed of the environments.')
-_REPETITIONS = flags.DEFINE_integer('repetitions', 3,
-                                    'Runs of each measurement.')
-_OUTPUT = flags.DEFINE_string('output', 'bench.json', 'Where to write JSON.')
-_CPU = flags.DEFINE_integer('cpu', None, 'CPU to pin to (default: the highest '
-                            'one this process may use).')
-_ENV_CONTROL_STEPS = flags.DEFINE_integer(
-    'env_control_steps', 2000, 'Control steps of the env measurement (each is '
-    'physics_steps_per_control_step physics steps).')
-_MISSION = flags.DEFINE_bool('mission', True, 'Fly the scripted mission.')
-_MISSION_MAX_S = flags.DEFINE_float(
-    'mission_max_s', None, 'Stop the mission after this much simulated time '
-    '(for quick checks; metrics are then not reported).')
+
+def _define_flags():
+  """The command line's flags.
+
+  Defined when the app starts, not on import, so that importing this module
+  (tests, notebooks) cannot clash with another app's flags (--task).
+  """
+  return dict(
+      task=flags.DEFINE_string('task', 'paper_box', 'Task of the mission and '
+                               'of the raw and env measurements.'),
+      seed=flags.DEFINE_integer('seed', 0, 'Seed of the environments.'),
+      repetitions=flags.DEFINE_integer('repetitions', 3,
+                                       'Runs of each measurement.'),
+      output=flags.DEFINE_string('output', 'bench.json',
+                                 'Where to write JSON.'),
+      cpu=flags.DEFINE_integer('cpu', None, 'CPU to pin to (default: the '
+                               'highest one this process may use).'),
+      env_control_steps=flags.DEFINE_integer(
+          'env_control_steps', 2000, 'Control steps of the env measurement '
+          '(each is physics_steps_per_control_step physics steps).'),
+      mission=flags.DEFINE_bool('mission', True, 'Fly the scripted mission.'),
+      mission_max_s=flags.DEFINE_float(
+          'mission_max_s', None, 'Stop the mission after this much simulated '
+          'time (for quick checks; metrics are then not reported).'))
+
+
+_FLAGS = {}  # Name -> FlagHolder, once the app has started.
 
 MB = 1024 * 1024
 # Components of the mission split, in table order.
@@ -450,15 +462,15 @@ def format_table(report):
 def main(argv):
   if len(argv) > 1:
     raise app.UsageError(f'unexpected arguments: {argv[1:]}')
-  if _REPETITIONS.value < 1 or _ENV_CONTROL_STEPS.value < 1:
+  values = {name: holder.value for name, holder in _FLAGS.items()}
+  if values['repetitions'] < 1 or values['env_control_steps'] < 1:
     raise app.UsageError('--repetitions and --env_control_steps must be >= 1')
-  registry.names_for(_TASK.value)
-  if _TASK.value not in registry.ALL:
+  if values['task'] not in registry.ALL:
     raise app.UsageError(f'--task must be a task name, one of {registry.ALL}')
-  report = run(_TASK.value, _SEED.value, _REPETITIONS.value,
-               _ENV_CONTROL_STEPS.value, mission=_MISSION.value,
-               mission_max_s=_MISSION_MAX_S.value, cpu=_CPU.value)
-  output = _OUTPUT.value
+  report = run(values['task'], values['seed'], values['repetitions'],
+               values['env_control_steps'], mission=values['mission'],
+               mission_max_s=values['mission_max_s'], cpu=values['cpu'])
+  output = values['output']
   directory = os.path.dirname(os.path.abspath(output))
   os.makedirs(directory, exist_ok=True)
   with open(output + '.part', 'w') as f:
@@ -470,6 +482,8 @@ def main(argv):
 
 
 def run_main():
+  if not _FLAGS:
+    _FLAGS.update(_define_flags())
   app.run(main)
 
 
