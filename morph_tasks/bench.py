@@ -343,7 +343,25 @@ def fly_instrumented(task_name, seed, max_sim_s=None):
   flight['split_s'] = split
   flight['calls'] = {c: timer.calls.get(c, 0) for c in SPLIT_COMPONENTS
                      if c != 'runner_other'}
+  # The timers' own cost, charged mostly to the callers of the timed parts.
+  flight['timer_overhead_s'] = (sum(flight['calls'].values())
+                                * _timer_overhead_per_call_s())
   return flight
+
+
+@functools.lru_cache(maxsize=1)
+def _timer_overhead_per_call_s(calls=100_000):
+  """What wrapping one call adds, measured on an empty function."""
+  def empty():
+    pass
+  timed = SplitTimer().wrap('empty', empty)
+  costs = []
+  for function in (empty, timed, empty, timed):
+    started = time.perf_counter()
+    for _ in range(calls):
+      function()
+    costs.append((time.perf_counter() - started) / calls)
+  return max(0.0, (costs[1] + costs[3] - costs[0] - costs[2]) / 2)
 
 
 # -- Report --------------------------------------------------------------------
@@ -386,6 +404,9 @@ def run(task_name, seed, repetitions, control_steps, mission=True,
   report['peak_rss_mb_after_raw_and_env'] = peak_rss_mb()
 
   if mission:
+    # A short flight first, so one-time costs (imports and first calls in
+    # the agent's libraries) fall outside the measured ones.
+    fly_mission(task_name, seed, max_sim_s=1.0)
     # Plain and instrumented flights take turns, as raw and env do.
     plain, instrumented = [], []
     for _ in range(repetitions):
@@ -404,6 +425,7 @@ def run(task_name, seed, repetitions, control_steps, mission=True,
             {c: [f['split_s'][c] / f['wall_s'] for f in instrumented]
              for c in SPLIT_COMPONENTS}),
         instrumented_wall_s=summary(f['wall_s'] for f in instrumented),
+        timer_overhead_s=summary(f['timer_overhead_s'] for f in instrumented),
         calls=instrumented[0]['calls'],
         same_metrics_every_run=len({
             json.dumps(f['metrics'], sort_keys=True, default=str)
@@ -447,7 +469,10 @@ def format_table(report):
         digits=1)
     row('  real-time factor (CPU time)', mission['real_time_factor_cpu'], 'x',
         digits=1)
-    lines.append('  split of an instrumented flight:')
+    lines.append(
+        f'  split of an instrumented flight '
+        f'({mission["instrumented_wall_s"]["median"]:.2f} s, of which '
+        f'~{mission["timer_overhead_s"]["median"]:.2f} s the timers\' own):')
     for component in SPLIT_COMPONENTS:
       share = mission['split_fraction'][component]['median']
       row(f'    {component} ({100 * share:.0f}%)',
