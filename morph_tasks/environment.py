@@ -4,7 +4,7 @@ dm_control's `Physics.step` does `mj_step2; mj_step1` (the legacy step, which
 leaves positions, velocities and contacts in step with the new state) inside
 a generator-based context manager that checks MuJoCo's warning counters, and
 reaches the model through a chain of wrapper properties. On this model that
-costs about half as much again as the step itself, on every physics step.
+adds a third to a half to the cost of the step itself, every physics step.
 `Physics` here makes the same two calls and the same warning check, inline;
 the states, the warnings and the errors are the same. `Environment` is
 `composer.Environment` building that `Physics` when it compiles the model.
