@@ -795,65 +795,104 @@ def sweep(task, trials, output, seed=0, workers=None, backend='process',
     ValueError: bad input, before any trial runs and before `output` is
       touched.
   """
-  overrides, ranges = dict(overrides or {}), dict(ranges or {})
-  names = registry.names_for(task)
-  for value, name in ((trials, 'trials'), (workers, 'workers')):
-    if value is not None and (isinstance(value, bool)
-                              or not isinstance(value, int) or value <= 0):
-      raise ValueError(f'--{name}={value!r} must be an integer >= 1')
-  if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-    raise ValueError(f'--seed={seed!r} must be an integer >= 0')
-  if not output:
-    raise ValueError('--output must name a file')
-  check_ranges(names, overrides, ranges)
-  if trial_fn is None:
-    _check_agent_imports()
-  specs = make_specs(names, trials, seed, overrides, ranges)
-  before = read_rows(output)[0] if os.path.exists(output) else []
-  _check_same_config(output, before, specs[0])
-  engine = make_backend(backend, workers, ray_address, ray_timeout_s)
-  started = bool({row_key(s) for s in specs} - {row_key(r) for r in before})
-  if started:  # Else nothing to fly: no need to start Ray.
-    engine.start()
-  results = ResultsFile(output)
-  try:
-    rows = results.open()
-    done = {row_key(r) for r in rows}
-    wanted = {row_key(s) for s in specs}
-    todo = [s for s in specs if row_key(s) not in done]
-    progress = Progress(len(specs), [r for r in rows if row_key(r) in wanted])
-    logging.info('sweep: %d trial(s) of %s into %s: %d already there, %d to '
-                 'fly on %d %s worker(s)', len(specs), ', '.join(names),
-                 output, len(specs) - len(todo), len(todo), engine.workers,
-                 backend)
-
-    def on_row(row):
-      key = row_key(row)
-      if key in done:  # Never twice.
-        return
-      done.add(key)
-      results.append(row)
-      rows.append(row)
-      progress.add(row)
-      m = row['metrics']
-      logging.info('sweep: %s seed %d: %s%s (%.1f s); %s', key[0], key[1],
-                   'success' if m['success'] else m['failure_reason'],
-                   f' [{row["error"]}]' if row.get('error') else '',
-                   row['wall_time_s'] or 0.0, progress.line())
-
-    def on_idle(running):
-      logging.info('sweep: %s', progress.line(running))
-
-    if todo:
-      if not started:  # The file lost rows since it was read.
-        engine.start()
-      engine.run(todo, trial_fn, on_row, on_idle)
-  finally:
-    results.close()
-    engine.close()
+  run = Sweep.prepare(task, trials, output, seed=seed, workers=workers,
+                      backend=backend, ray_address=ray_address,
+                      ray_timeout_s=ray_timeout_s, overrides=overrides,
+                      ranges=ranges, trial_fn=trial_fn)
+  rows = run.run()
   if summary:
     write_summary(output, rows)
   return rows
+
+
+class Sweep:
+  """A sweep checked and ready: backend up, results file locked and read.
+
+  `prepare` does everything that can fail on bad input (raising ValueError
+  before any trial runs); `run` flies the trials still missing.
+  """
+
+  def __init__(self, specs, names, engine, results, rows, trial_fn,
+               backend):
+    self._specs, self._names = specs, names
+    self._engine, self._results = engine, results
+    self._rows, self._trial_fn, self._backend = rows, trial_fn, backend
+
+  @classmethod
+  def prepare(cls, task, trials, output, seed=0, workers=None,
+              backend='process', ray_address=None, ray_timeout_s=20.0,
+              overrides=None, ranges=None, trial_fn=None):
+    """Checks everything, starts the backend, locks the file: a `Sweep`."""
+    overrides, ranges = dict(overrides or {}), dict(ranges or {})
+    names = registry.names_for(task)
+    for value, name in ((trials, 'trials'), (workers, 'workers')):
+      if value is not None and (isinstance(value, bool)
+                                or not isinstance(value, int) or value <= 0):
+        raise ValueError(f'--{name}={value!r} must be an integer >= 1')
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+      raise ValueError(f'--seed={seed!r} must be an integer >= 0')
+    if not output:
+      raise ValueError('--output must name a file')
+    check_ranges(names, overrides, ranges)
+    if trial_fn is None:
+      _check_agent_imports()
+    specs = make_specs(names, trials, seed, overrides, ranges)
+    before = read_rows(output)[0] if os.path.exists(output) else []
+    _check_same_config(output, before, specs[0])
+    engine = make_backend(backend, workers, ray_address, ray_timeout_s)
+    missing = {row_key(s) for s in specs} - {row_key(r) for r in before}
+    if missing:  # Else nothing to fly: no need to start Ray.
+      engine.start()
+    results = ResultsFile(output)
+    try:
+      rows = results.open()
+      if not missing and {row_key(s) for s in specs} - {
+          row_key(r) for r in rows}:  # The file lost rows since it was read.
+        engine.start()
+    except BaseException:
+      results.close()
+      engine.close()
+      raise
+    return cls(specs, names, engine, results, rows, trial_fn, backend)
+
+  def run(self):
+    """Flies the missing trials, appending each row as it comes: all rows."""
+    rows, results, engine = self._rows, self._results, self._engine
+    try:
+      done = {row_key(r) for r in rows}
+      wanted = {row_key(s) for s in self._specs}
+      todo = [s for s in self._specs if row_key(s) not in done]
+      progress = Progress(len(self._specs),
+                          [r for r in rows if row_key(r) in wanted])
+      logging.info('sweep: %d trial(s) of %s into %s: %d already there, %d '
+                   'to fly on %d %s worker(s)', len(self._specs),
+                   ', '.join(self._names), results.path,
+                   len(self._specs) - len(todo), len(todo), engine.workers,
+                   self._backend)
+
+      def on_row(row):
+        key = row_key(row)
+        if key in done:  # Never twice.
+          return
+        done.add(key)
+        results.append(row)
+        rows.append(row)
+        progress.add(row)
+        m = row['metrics']
+        logging.info('sweep: %s seed %d: %s%s (%.1f s); %s', key[0], key[1],
+                     'success' if m['success'] else m['failure_reason'],
+                     f' [{row["error"]}]' if row.get('error') else '',
+                     row['wall_time_s'] or 0.0, progress.line())
+
+      def on_idle(running):
+        logging.info('sweep: %s', progress.line(running))
+
+      if todo:
+        engine.run(todo, self._trial_fn, on_row, on_idle)
+    finally:
+      results.close()
+      engine.close()
+    return rows
 
 
 def _check_agent_imports():
@@ -883,6 +922,10 @@ def summary_paths(path):
                  for factor in sweep_stats.FACTORS})
 
 
+def summary_title(path):
+  return f'Sweep summary: {os.path.basename(path)}'
+
+
 def write_summary(path, rows):
   """Writes the summary files next to `path`; returns (summary, written)."""
   # pylint: disable=g-import-not-at-top
@@ -890,7 +933,7 @@ def write_summary(path, rows):
   summary = sweep_stats.summarize(rows)
   paths = summary_paths(path)
   written = []
-  title = f'Sweep summary: {os.path.basename(path)}'
+  title = summary_title(path)
   markdown = sweep_stats.summary_markdown(summary, title=title)
   figures.atomic_write(paths['markdown'], lambda p: _write_text(p, markdown))
   figures.atomic_write(
@@ -918,8 +961,8 @@ def plot_success_vs(factor, bins, path):
   used = [b for b in bins if b['trials']]
   centres = [(b['low'] + b['high']) / 2 for b in used]
   rates = [b['rate'] for b in used]
-  errors = [[b['rate'] - b['ci95_low'] for b in used],
-            [b['ci95_high'] - b['rate'] for b in used]]
+  errors = [[max(0.0, b['rate'] - b['ci95_low']) for b in used],
+            [max(0.0, b['ci95_high'] - b['rate']) for b in used]]
   fig, ax = plt.subplots(figsize=(5.5, 3.8))
   widths = [b['high'] - b['low'] for b in used]
   if any(widths):
@@ -955,20 +998,24 @@ def summarize_file(path):
 def main(argv):
   if len(argv) > 1:
     raise app.UsageError(f'unexpected arguments: {argv[1:]}')
-  try:
+  try:  # Bad input: a usage error, before any trial flies.
     if _SUMMARIZE.value:
+      run = None
       summary, written = summarize_file(_SUMMARIZE.value)
     else:
-      rows = sweep(
+      run = Sweep.prepare(
           _TASK.value, _TRIALS.value, _OUTPUT.value, seed=_SEED.value,
           workers=_WORKERS.value, backend=_BACKEND.value,
           ray_address=_RAY_ADDRESS.value, ray_timeout_s=_RAY_TIMEOUT_S.value,
           overrides=parse_overrides(_OVERRIDE.value),
-          ranges=parse_ranges(_RANGE.value), summary=False)
-      summary, written = write_summary(_OUTPUT.value, rows)
+          ranges=parse_ranges(_RANGE.value))
   except ValueError as e:
     raise app.UsageError(str(e)) from e
-  print(sweep_stats.summary_markdown(summary), end='')
+  path = _SUMMARIZE.value or _OUTPUT.value
+  if run is not None:
+    summary, written = write_summary(path, run.run())
+  print(sweep_stats.summary_markdown(summary, title=summary_title(path)),
+        end='')
   for path in written:
     logging.info('wrote %s', os.path.abspath(path))
 

@@ -40,7 +40,10 @@ def wilson_interval(successes, trials, z=Z_95):
   centre = (p + z2_n / 2) / (1 + z2_n)
   half = z / (1 + z2_n) * math.sqrt(p * (1 - p) / trials
                                     + z2_n / (4 * trials))
-  return max(0.0, centre - half), min(1.0, centre + half)
+  # Exact at the ends: rounding must not lift 0/n off 0 or n/n below 1.
+  low = 0.0 if successes == 0 else max(0.0, centre - half)
+  high = 1.0 if successes == trials else min(1.0, centre + half)
+  return low, high
 
 
 def percentile(values, q):

@@ -453,9 +453,17 @@ REAL_ARGS = dict(task='random_box', trials=1, seed=2, workers=1,
 
 @pytest.fixture(scope='module')
 def real_rows(tmp_path_factory):
-  """A real mission on a world the agent must refuse: it ends quickly."""
+  """A real mission on a world the agent must refuse (it ends quickly),
+  flown by the command line as a user would: its rows and its stdout."""
   output = str(tmp_path_factory.mktemp('real') / 'real.jsonl')
-  return sweep.sweep(output=output, backend='process', **REAL_ARGS)
+  done = subprocess.run(
+      [sys.executable, '-m', 'morph_tasks.sweep', '--task=random_box',
+       '--trials=1', '--seed=2', '--workers=1', '--backend=process',
+       '--override=corridor_width=0.45', f'--output={output}'],
+      capture_output=True, text=True, timeout=300, check=False)
+  assert done.returncode == 0, done.stderr
+  assert 'Sweep summary: real.jsonl' in done.stdout
+  return [json.loads(line) for line in _lines(output)]
 
 
 @needs_agent
