@@ -110,6 +110,7 @@ PROGRESS_EVERY_S = 30.0
 # at fault, not the trials.
 MAX_WORKER_FAILURES = 3
 ORPHAN_CHECK_S = 1.0
+INTERRUPTED_EXIT_CODE = 130  # As a shell reports SIGINT.
 RAY_LOCAL_IP = '127.0.0.1'
 _RAY_CLUSTER_ENV = 'RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER'
 _LOOPBACK_HOSTS = ('127.0.0.1', 'localhost', '::1')
@@ -1013,7 +1014,13 @@ def main(argv):
     raise app.UsageError(str(e)) from e
   path = _SUMMARIZE.value or _OUTPUT.value
   if run is not None:
-    summary, written = write_summary(path, run.run())
+    try:
+      rows = run.run()
+    except KeyboardInterrupt:
+      logging.warning('sweep: interrupted; the finished trials are in %s, and '
+                      'the same command resumes', path)
+      sys.exit(INTERRUPTED_EXIT_CODE)
+    summary, written = write_summary(path, rows)
   print(sweep_stats.summary_markdown(summary, title=summary_title(path)),
         end='')
   for path in written:
