@@ -81,8 +81,10 @@ FRONT_CAMERA_FOVY_DEG = 70.0
 FRONT_CAMERA_PITCH_DOWN_DEG = 45.0
 DOWN_CAMERA_POS_M = (0.0, 0.0, -HUB_HALF_SIZE_M[2] - 0.005)
 FRONT_CAMERA_POS_M = (HUB_HALF_SIZE_M[0] + 0.005, 0.0, 0.0)
-# Perception cameras refresh every this many physics steps (5 Hz at 2 ms).
-CAMERA_UPDATE_INTERVAL_STEPS = 100
+# Perception cameras refresh every this many physics steps (2.5 Hz at 2 ms):
+# often enough for the planner, which hovers while it looks, and rendering
+# is the largest cost of a mission.
+CAMERA_UPDATE_INTERVAL_STEPS = 200
 
 
 @dataclasses.dataclass(frozen=True)

@@ -34,11 +34,14 @@ def arm_radius(tips, com):
 
 
 def footprint_area(tips_xy):
-  """A_g: area of the convex hull of the tips' xy (m^2); one (N, 2) set."""
-  points = np.unique(np.asarray(tips_xy, float)[:, :2], axis=0)
+  """A_g: area of the convex hull of the tips' xy (m^2); one (N, 2) set.
+
+  Andrew's monotone chain on plain floats: for four tips, per control step,
+  this is several times faster than numpy's per-call overhead allows.
+  """
+  points = sorted({(float(p[0]), float(p[1])) for p in tips_xy})
   if len(points) < 3:
     return 0.0
-  points = points[np.lexsort((points[:, 1], points[:, 0]))]
 
   def half_hull(sequence):
     hull = []
@@ -48,9 +51,10 @@ def footprint_area(tips_xy):
       hull.append(p)
     return hull
 
-  hull = np.array(half_hull(points)[:-1] + half_hull(points[::-1])[:-1])
-  x, y = hull[:, 0], hull[:, 1]
-  return float(0.5 * abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+  hull = half_hull(points)[:-1] + half_hull(points[::-1])[:-1]
+  twice_area = sum(x0 * y1 - x1 * y0 for (x0, y0), (x1, y1)
+                   in zip(hull, hull[1:] + hull[:1]))
+  return 0.5 * abs(twice_area)
 
 
 def _cross(o, a, b):

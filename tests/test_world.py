@@ -142,7 +142,7 @@ class TestEveryTask:
 
   @pytest.mark.parametrize('name', morph_tasks.ALL)
   def test_camera_images_are_rendered_uint8(self, make_env, name):
-    """Both cameras give uint8 images within their bounds, not blank."""
+    """Both cameras give uint8 images within bounds; they see the world."""
     env = make_env(name)
     timestep = env.reset()
     spec = env.observation_spec()
@@ -153,7 +153,25 @@ class TestEveryTask:
       assert image.shape[-1] == 3
       assert spec[key].minimum <= image.min()
       assert image.max() <= spec[key].maximum
-      assert image.std() > 1.0, f'{key} is a blank image'
+    # Hovering before the barrier the front camera sees its blue walls;
+    # over the payload the down camera sees red, once they have refreshed.
+    world = env.task.world
+    front = self._hover_and_look(env, (world.corridor_x_m - 1.2,
+                                       world.corridor_centre_y_m, 1.3))
+    front = front['quadcopter/front_camera'].astype(int)
+    assert np.mean(front[..., 2] > front[..., 0] + 40) > 0.2
+    down = self._hover_and_look(env, (world.pickup_x_m, world.pickup_y_m, 1.3))
+    down = down['quadcopter/down_camera'].astype(int)
+    assert np.mean(down[..., 0] > down[..., 1] + 80) > 0.005
+
+  @staticmethod
+  def _hover_and_look(env, position):
+    task = env.task
+    task.vehicle.set_pose(env.physics, position=position)
+    hover = np.append(np.full(4, task.calibration.mass_kg * 9.81 / 4), 0.0)
+    for _ in range(22):  # Longer than a camera refresh (0.4 s).
+      timestep = env.step(hover)
+    return timestep.observation
 
 
 # -- 2. The dm_env contract ---------------------------------------------------
