@@ -7,6 +7,7 @@ world, bit for bit.
 """
 
 import dataclasses
+import zlib
 
 import numpy as np
 from dm_control import composer
@@ -48,11 +49,21 @@ class WorldLayout:
   payload_yaw_rad: object = 0.0
 
   def draw(self, random_state):
-    """Every field evaluated once, in field order, from `random_state`."""
+    """Every field evaluated once, each from a stream of its own.
+
+    One number is taken from `random_state`; each field then draws from a
+    stream seeded by that number and the field's name. Fixing one field (an
+    override, a swept factor) so leaves every other field of the same seed
+    as it was.
+    """
+    # Without a random state only deterministic variations can be drawn.
+    base_seed = None if random_state is None else random_state.randint(2 ** 31)
     values = {}
     for field in dataclasses.fields(self):
+      field_state = None if base_seed is None else np.random.RandomState(
+          [base_seed, zlib.crc32(field.name.encode())])
       values[field.name] = variation.evaluate(
-          getattr(self, field.name), random_state=random_state)
+          getattr(self, field.name), random_state=field_state)
       if field.name == 'payload_shape':
         values[field.name] = str(values[field.name])
       elif values[field.name] is not None:

@@ -71,6 +71,30 @@ OVERRIDES = {
 MIN_GAP_TO_BARRIER_M = 0.4
 
 
+def parse_overrides(items):
+  """['corridor_width=0.7', 'pickup_xy=2,0.1'] -> {...}: command-line text.
+
+  Only the syntax is checked here; `load` and `layout_for` check the values.
+  """
+  overrides = {}
+  for item in items:
+    name, sep, text = item.partition('=')
+    if not sep or not name:
+      raise ValueError(f'override {item!r} must look like NAME=VALUE')
+    overrides[name] = parse_number_or_pair(text, f'override {item!r}')
+  return overrides
+
+
+def parse_number_or_pair(text, what):
+  """'0.7' -> 0.7, '2,0.1' -> (2.0, 0.1); ValueError naming `what`."""
+  try:
+    values = tuple(float(v) for v in text.split(','))
+  except ValueError:
+    raise ValueError(f'{what}: {text!r} is not a number or a comma-separated '
+                     'pair of numbers') from None
+  return values[0] if len(values) == 1 else values
+
+
 def _check_number(name, value, allowed):
   if isinstance(value, bool) or not isinstance(value, numbers.Real):
     raise ValueError(f'override {name}={value!r} must be a number in {allowed}')

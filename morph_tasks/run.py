@@ -41,22 +41,6 @@ FIGURE_CAMERA = 'quadcopter/chase'
 PROGRESS_EVERY_S = 5.0
 
 
-def parse_overrides(items):
-  """['corridor_width=0.7', 'pickup_xy=2,0.1'] -> {...}; ValueError if bad."""
-  overrides = {}
-  for item in items:
-    name, sep, text = item.partition('=')
-    if not sep or not name:
-      raise ValueError(f'override {item!r} must look like NAME=VALUE')
-    try:
-      values = tuple(float(v) for v in text.split(','))
-    except ValueError:
-      raise ValueError(f'override {item!r}: {text!r} is not a number or a '
-                       'comma-separated pair of numbers') from None
-    overrides[name] = values[0] if len(values) == 1 else values
-  return overrides
-
-
 def fly(task_name, seed, overrides, output_dir, video=False):
   """One episode of `task_name`; writes its files, returns the result."""
   from agents import ScriptedAgent  # pylint: disable=g-import-not-at-top
@@ -127,7 +111,7 @@ def main(argv):
   if len(argv) > 1:
     raise app.UsageError(f'unexpected arguments: {argv[1:]}')
   names = registry.names_for(_TASK.value)
-  overrides = parse_overrides(_OVERRIDE.value)
+  overrides = registry.parse_overrides(_OVERRIDE.value)
   for name in names:  # Validate everything before flying anything.
     registry.layout_for(name, **overrides)
   if _VIEWER.value:

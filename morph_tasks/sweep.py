@@ -139,20 +139,6 @@ def draw_range(seed, name, low, high):
   return float(rng.uniform(low, high))
 
 
-def parse_overrides(items):
-  """['corridor_width=0.7', 'pickup_xy=2,0.1'] -> {...}; ValueError if bad.
-
-  As morph-run's (that module's flags cannot be imported beside these).
-  """
-  overrides = {}
-  for item in items:
-    name, sep, text = item.partition('=')
-    if not sep or not name:
-      raise ValueError(f'override {item!r} must look like NAME=VALUE')
-    overrides[name] = _parse_value(text, f'override {item!r}')
-  return overrides
-
-
 def parse_ranges(items):
   """['corridor_width=0.6:0.9'] -> {'corridor_width': (0.6, 0.9)}."""
   ranges = {}
@@ -161,18 +147,9 @@ def parse_ranges(items):
     low, colon, high = text.partition(':')
     if not sep or not name or not colon:
       raise ValueError(f'range {item!r} must look like NAME=LOW:HIGH')
-    ranges[name] = (_parse_value(low, f'range {item!r}'),
-                    _parse_value(high, f'range {item!r}'))
+    ranges[name] = (registry.parse_number_or_pair(low, f'range {item!r}'),
+                    registry.parse_number_or_pair(high, f'range {item!r}'))
   return ranges
-
-
-def _parse_value(text, what):
-  try:
-    values = tuple(float(v) for v in text.split(','))
-  except ValueError:
-    raise ValueError(f'{what}: {text!r} is not a number or a comma-separated '
-                     'pair of numbers') from None
-  return values[0] if len(values) == 1 else values
 
 
 def _plain(value):
@@ -1008,7 +985,7 @@ def main(argv):
           _TASK.value, _TRIALS.value, _OUTPUT.value, seed=_SEED.value,
           workers=_WORKERS.value, backend=_BACKEND.value,
           ray_address=_RAY_ADDRESS.value, ray_timeout_s=_RAY_TIMEOUT_S.value,
-          overrides=parse_overrides(_OVERRIDE.value),
+          overrides=registry.parse_overrides(_OVERRIDE.value),
           ranges=parse_ranges(_RANGE.value))
   except ValueError as e:
     raise app.UsageError(str(e)) from e

@@ -208,7 +208,7 @@ class TestSpecs:
         'corridor_width': (0.6, 0.9)}
     assert sweep.parse_ranges(['drop_xy=4.8,-0.3:5.3,0.3']) == {
         'drop_xy': ((4.8, -0.3), (5.3, 0.3))}
-    assert sweep.parse_overrides(['pickup_xy=2,0.1']) == {
+    assert registry.parse_overrides(['pickup_xy=2,0.1']) == {
         'pickup_xy': (2.0, 0.1)}
     with pytest.raises(ValueError, match='LOW:HIGH'):
       sweep.parse_ranges(['corridor_width=0.6'])

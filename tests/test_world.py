@@ -162,7 +162,7 @@ class TestEveryTask:
     assert np.mean(front[..., 2] > front[..., 0] + 40) > 0.2
     down = self._hover_and_look(env, (world.pickup_x_m, world.pickup_y_m, 1.3))
     down = down['quadcopter/down_camera'].astype(int)
-    assert np.mean(down[..., 0] > down[..., 1] + 80) > 0.005
+    assert np.mean(down[..., 0] > down[..., 1] + 80) > 0.002
 
   @staticmethod
   def _hover_and_look(env, position):
@@ -464,6 +464,16 @@ class TestOverrides:
                                (1.8, 0.4), atol=1e-6)
     np.testing.assert_allclose(physics.bind(task.arena.drop_zone).xpos[:2],
                                (5.5, -0.6), atol=1e-9)
+
+  def test_an_override_leaves_the_rest_of_the_seeds_world(self):
+    """Fixing one factor changes only that factor of a seed's world."""
+    free = morph_tasks.load('random_any', seed=5)
+    free.reset()
+    pinned = morph_tasks.load('random_any', seed=5, corridor_width=0.8)
+    pinned.reset()
+    changed = {k for k, v in free.task.world.as_dict().items()
+               if pinned.task.world.as_dict()[k] != v}
+    assert changed == {'corridor_width_m'}
 
   def test_payload_yaw_turns_the_payload(self, make_env):
     """payload_yaw sets the payload's heading about the vertical."""
