@@ -30,7 +30,9 @@ TRACE_COLUMNS = (
 @dataclasses.dataclass
 class EpisodeResult:
   metrics: dict
-  trace: dict  # Column name -> list, one entry per control step.
+  # Column name -> list, one entry per control step. The ground-truth
+  # columns are read from the task's log when the episode ends.
+  trace: dict
   world: dict  # The drawn world parameters.
   frames: dict = dataclasses.field(default_factory=dict)  # Phase -> image.
 
@@ -64,8 +66,8 @@ def run_episode(env, agent, on_step=None, stage_frame_camera=None,
   while True:
     action = agent.step(timestep)
     timestep = env.step(action)
-    _record(trace, task, timestep, agent)
-    phase, time_s = getattr(agent, 'phase', None), trace['time_s'][-1]
+    _record(trace, timestep, agent)
+    phase, time_s = trace['phase'][-1], trace['time_s'][-1]
     if phase != phase_start[0]:
       phase_start = (phase, time_s)
     if stage_frame_camera and phase is not None and phase not in frames and (
@@ -82,33 +84,40 @@ def run_episode(env, agent, on_step=None, stage_frame_camera=None,
       if getattr(agent, 'abort_reason', None) or (
           time_s - done_since_s > SETTLE_GRACE_S):
         break
+  _add_ground_truth(trace, task)
   return EpisodeResult(metrics=episode_metrics(task, trace, agent),
                        trace=trace, world=task.world.as_dict(), frames=frames)
 
 
-def _record(trace, task, timestep, agent):
-  log = task.log
+def _record(trace, timestep, agent):
+  """What only the agent and the time step know; the truth comes at the end."""
   reference = getattr(agent, 'reference', None)
-  hub, tips, com = log.last('hub'), log.last('tips'), log.last('com')
-  payload = log.last('payload')
+  ref = reference.position if reference is not None else (np.nan,) * 3
   obs = timestep.observation
-  forces = np.asarray(obs['quadcopter/tip_forces'], float)
-  ref = (reference.position if reference is not None
-         else np.full(3, np.nan))
-  row = dict(
-      time_s=log.last('time_s'), phase=getattr(agent, 'phase', None),
-      reference_x_m=ref[0], reference_y_m=ref[1], reference_z_m=ref[2],
-      x_m=hub[0], y_m=hub[1], z_m=hub[2],
-      morph_command_rad=getattr(agent, 'morph_command_rad', np.nan),
-      morph_state_rad=float(np.asarray(obs['quadcopter/morph_state']).ravel()[0]),
-      arm_radius_m=float(metrics_lib.arm_radius(tips, com)),
-      footprint_area_m2=metrics_lib.footprint_area(tips),
-      tip_force_0_n=forces[0], tip_force_1_n=forces[1],
-      tip_force_2_n=forces[2], tip_force_3_n=forces[3],
-      payload_x_m=payload[0], payload_y_m=payload[1], payload_z_m=payload[2])
-  for key, value in row.items():
-    trace[key].append(float(value) if isinstance(value, (np.floating, float,
-                                                         int)) else value)
+  forces = obs['quadcopter/tip_forces']
+  trace['time_s'].append(float(obs['mission_time'][0]))
+  trace['phase'].append(getattr(agent, 'phase', None))
+  trace['reference_x_m'].append(float(ref[0]))
+  trace['reference_y_m'].append(float(ref[1]))
+  trace['reference_z_m'].append(float(ref[2]))
+  trace['morph_command_rad'].append(
+      float(getattr(agent, 'morph_command_rad', np.nan)))
+  trace['morph_state_rad'].append(float(obs['quadcopter/morph_state'][0]))
+  for i in range(4):
+    trace[f'tip_force_{i}_n'].append(float(forces[i]))
+
+
+def _add_ground_truth(trace, task):
+  """The task's per-step ground truth, as trace columns."""
+  log = task.log
+  hub, tips, com = log.array('hub'), log.array('tips'), log.array('com')
+  payload = log.array('payload')
+  for axis, column in enumerate(('x_m', 'y_m', 'z_m')):
+    trace[column] = hub[:, axis].tolist()
+  for axis, column in enumerate(('payload_x_m', 'payload_y_m', 'payload_z_m')):
+    trace[column] = payload[:, axis].tolist()
+  trace['arm_radius_m'] = metrics_lib.arm_radius(tips, com).tolist()
+  trace['footprint_area_m2'] = [metrics_lib.footprint_area(t) for t in tips]
 
 
 def episode_metrics(task, trace, agent=None):

@@ -32,7 +32,8 @@ EXIT_MAX_SPEED_M_S = 1.0
 VEHICLE_START_XY_M = (0.0, 0.0)
 _DIVERGENCE_WARNINGS = np.array([int(mujoco.mjtWarning.mjWARN_BADQACC),
                                  int(mujoco.mjtWarning.mjWARN_BADQPOS)])
-WALL_CLEARANCE_HORIZON_M = 0.6  # Measure clearance only this close to the walls.
+# Clearances are measured up to this; a larger one is reported as this.
+WALL_CLEARANCE_HORIZON_M = 0.6
 # Slack on the bounding-sphere test that skips far geom pairs (m); far above
 # mj_geomDistance's solver tolerance.
 _CLEARANCE_BOUND_MARGIN_M = 1e-4
@@ -226,10 +227,6 @@ class Transport(composer.Task):
         model.name2id(g.full_identifier, 'geom')
         for g in self._vehicle.mjcf_model.find_all('geom')
         if not g.name.startswith(('proximal', 'distal', 'tip'))])
-    self._tip_geom_ids = np.array([
-        model.name2id(g.full_identifier, 'geom')
-        for g in self._vehicle.mjcf_model.find_all('geom')
-        if g.name.startswith(('distal', 'tip', 'proximal'))])
     self._payload_geom_id = int(self._payload_geom.element_id)
     self._wall_geom_ids = np.array([
         model.name2id(w.full_identifier, 'geom')
@@ -254,17 +251,39 @@ class Transport(composer.Task):
     self._hull_floor_pairs = _pair_set(self._hull_geom_ids, floor)
     self._wall_half_sizes = physics.model.geom_size[self._wall_geom_ids].copy()
     self._mover_rbound = physics.model.geom_rbound[self._mover_geom_ids].copy()
+    # Nothing farther than its reach from the barrier can touch it; the
+    # barrier spans the arena, so x alone decides. The vehicle reaches no
+    # farther than its open tips, the payload than its bounding sphere; the
+    # factor of two is margin.
+    corridor = self._arena.corridor
+    vehicle_reach = (self._calibration.closing_tip_radius_m[0]
+                     + self._calibration.tip_radius_m)
+    payload_reach = float(physics.model.geom_rbound[self._payload_geom_id])
+    self._wall_zone_vehicle_x = (corridor.entrance_x_m - 2 * vehicle_reach,
+                                 corridor.exit_x_m + 2 * vehicle_reach)
+    self._wall_zone_payload_x = (corridor.entrance_x_m - 2 * payload_reach,
+                                 corridor.exit_x_m + 2 * payload_reach)
 
   # -- Hooks ----------------------------------------------------------------
 
   def after_substep(self, physics, random_state):
     # Count every onset of wall contact, which a control-rate check could
-    # miss. This runs every physics step, so it is one set operation.
-    touching = not self._wall_mover_pairs.isdisjoint(
-        _contact_pairs(physics))
+    # miss. This runs every physics step: far from the barrier it is two
+    # comparisons, near it one set operation.
+    touching = (self._near_barrier(physics.data.ptr)
+                and not self._wall_mover_pairs.isdisjoint(
+                    _contact_pairs(physics)))
     if touching and not self._wall_touching:
       self._wall_contacts += 1
     self._wall_touching = touching
+
+  def _near_barrier(self, data):
+    """Whether the vehicle or the payload is within reach of the barrier."""
+    lo, hi = self._wall_zone_vehicle_x
+    payload_lo, payload_hi = self._wall_zone_payload_x
+    return (lo < data.xpos[self._vehicle_body_id, 0] < hi
+            or payload_lo < data.geom_xpos[self._payload_geom_id, 0]
+            < payload_hi)
 
   def after_step(self, physics, random_state):
     data = physics.data.ptr
@@ -276,7 +295,7 @@ class Transport(composer.Task):
     payload_vel = self._payload_velocity(physics)
     contact_pairs = _contact_pairs(physics)
     contacts = self._contact_summary(contact_pairs)
-    self._update_wall_clearance(physics, com)
+    self._update_wall_clearance(physics)
     airborne = (payload_pos[2] > self._payload.resting_height_m
                 + LIFTED_CLEARANCE_M and not contacts['payload_floor'])
     self._log.append(time_s=float(data.time), hub=data.xpos[body].copy(),
@@ -312,10 +331,8 @@ class Transport(composer.Task):
             contact_pairs),
         hull_floor=not self._hull_floor_pairs.isdisjoint(contact_pairs))
 
-  def _update_wall_clearance(self, physics, com):
-    corridor = self._arena.corridor
-    if not (corridor.entrance_x_m - WALL_CLEARANCE_HORIZON_M < com[0]
-            < corridor.exit_x_m + WALL_CLEARANCE_HORIZON_M):
+  def _update_wall_clearance(self, physics):
+    if not self._near_barrier(physics.data.ptr):
       return
     # mj_geomDistance caps at the horizon, so the minimum is at most that.
     # It is needed only for the pairs that might beat the minimum so far:

@@ -723,3 +723,27 @@ class TestTermination:
         rewards.append(timestep.reward)
     assert rewards
     assert all(0.0 <= r <= 1.0 for r in rewards), rewards
+
+
+class TestWallContacts:
+
+  def test_touching_the_barrier_counts_one_contact_per_onset(self, paper_env):
+    """Each new touch of a corridor wall counts once; clear flight counts 0."""
+    env = paper_env
+    env.reset()
+    hover = _action(_weight_n(env) / 4)
+    for _ in range(5):
+      env.step(hover)
+    assert env.task.wall_contacts == 0
+    # The front tip (0.64 m ahead of the hub) into the barrier's face.
+    entrance = env.task.world.corridor_x_m
+    env.task.vehicle.set_pose(env.physics, position=(entrance - 0.6, 1.0, 1.5))
+    env.step(hover)
+    assert env.task.wall_contacts == 1
+    assert env.task.min_wall_clearance_m < 0.0
+    # Pulled back clear and pushed in again: a second onset.
+    env.task.vehicle.set_pose(env.physics, position=(entrance - 1.5, 1.0, 1.5))
+    env.step(hover)
+    env.task.vehicle.set_pose(env.physics, position=(entrance - 0.6, 1.0, 1.5))
+    env.step(hover)
+    assert env.task.wall_contacts == 2
