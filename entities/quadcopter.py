@@ -81,10 +81,15 @@ FRONT_CAMERA_FOVY_DEG = 70.0
 FRONT_CAMERA_PITCH_DOWN_DEG = 45.0
 DOWN_CAMERA_POS_M = (0.0, 0.0, -HUB_HALF_SIZE_M[2] - 0.005)
 FRONT_CAMERA_POS_M = (HUB_HALF_SIZE_M[0] + 0.005, 0.0, 0.0)
-# Perception cameras refresh every this many physics steps (2.5 Hz at 2 ms):
-# often enough for the planner, which hovers while it looks, and rendering
-# is the largest cost of a mission.
-CAMERA_UPDATE_INTERVAL_STEPS = 200
+# Perception cameras refresh at 2.5 Hz: often enough for the planner, which
+# hovers while it looks, and rendering is the largest cost of a mission. The
+# task turns the period into physics steps (`camera_update_interval`).
+CAMERA_PERIOD_S = 0.4
+
+
+def camera_update_interval(physics_timestep_s):
+  """Physics steps between camera frames at `CAMERA_PERIOD_S`."""
+  return max(1, int(round(CAMERA_PERIOD_S / physics_timestep_s)))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -258,9 +263,9 @@ class MorphingQuadcopter(composer.Entity):
     root.default.geom.conaffinity = 1
     root.default.joint.damping = JOINT_DAMPING_NMS_PER_RAD
     root.default.joint.armature = 0.002
-    # Stiff joint stops (time constant of two physics steps): the servo pulls
-    # the members hard into them when fully closed.
-    root.default.joint.solreflimit = (0.004, 1.0)
+    # Stiff joint stops (time constant of two 4 ms physics steps): the servo
+    # pulls the members hard into them when fully closed.
+    root.default.joint.solreflimit = (0.008, 1.0)
     # Sites mark sensors and thrust points; group 4 keeps them out of images.
     root.default.site.group = 4
 
@@ -568,7 +573,7 @@ class MorphingQuadcopterObservables(composer.Observables):
   def _camera(self, element):
     return PerceptionCamera(
         element, height=CAMERA_HEIGHT_PX, width=CAMERA_WIDTH_PX,
-        update_interval=CAMERA_UPDATE_INTERVAL_STEPS,
+        update_interval=camera_update_interval(0.002),
         render_flag_overrides={'shadow': False, 'reflection': False,
                                'skybox': False})
 

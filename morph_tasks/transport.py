@@ -14,10 +14,10 @@ from dm_control.composer.observation import observable
 from dm_control.composer.variation import distributions
 
 from arenas.transport import TransportArena
+from entities import quadcopter
 from entities.payloads import Payload
-from entities.quadcopter import MorphingQuadcopter
 
-PHYSICS_TIMESTEP_S = 0.002
+PHYSICS_TIMESTEP_S = 0.004
 CONTROL_TIMESTEP_S = 0.02
 TIME_LIMIT_S = 60.0
 # Paper, Table I: the mission should finish within 45 s.
@@ -75,7 +75,7 @@ class Transport(composer.Task):
                physics_timestep_s=PHYSICS_TIMESTEP_S,
                control_timestep_s=CONTROL_TIMESTEP_S):
     self._arena = TransportArena(layout=layout)
-    self._vehicle = MorphingQuadcopter()
+    self._vehicle = quadcopter.MorphingQuadcopter()
     self._payload = Payload(shape=self._arena.current.payload_shape)
     # The model built now is then the first episode's, if the world is fixed.
     self._fit_payload_to_world()
@@ -91,6 +91,8 @@ class Transport(composer.Task):
       obs.enabled = True
     for obs in self._vehicle.observables.vision:
       obs.enabled = True
+      obs.update_interval = quadcopter.camera_update_interval(
+          physics_timestep_s)
     self._task_observables = {
         'mission_time': observable.Generic(lambda physics: np.array(
             [physics.data.time])),

@@ -9,6 +9,7 @@ import subprocess
 import sys
 
 from morph_tasks import bench
+from morph_tasks import transport
 
 
 def test_bench_writes_its_report(tmp_path):
@@ -30,7 +31,7 @@ def test_bench_writes_its_report(tmp_path):
     assert stats['min'] <= stats['median'] <= stats['max']
     assert stats['min'] > 0
     assert len(stats['runs']) == 1
-  assert report['raw']['timestep_s'] == 0.002
+  assert report['raw']['timestep_s'] == transport.PHYSICS_TIMESTEP_S
   mission = report['mission']
   assert mission['sim_s'] >= 0.5
   assert mission['metrics'] is None  # Capped: no metrics.
