@@ -6,6 +6,7 @@ agent's beliefs never enter here (SPEC.md section 5).
 """
 
 import dataclasses
+import math
 
 import mujoco
 import numpy as np
@@ -355,26 +356,29 @@ class Transport(composer.Task):
     self._min_wall_clearance_m = best
 
   def _wall_distance_lower_bounds(self, physics):
-    """(walls, movers): distance of each mover's bounding sphere to each wall."""
+    """(walls, movers): distance of each mover's bounding sphere to each wall.
+
+    The walls are fixed, axis-aligned boxes (the corridor never turns), so
+    a centre's distance to a box is its excess over the half sizes.
+    """
     data = physics.data.ptr
-    walls = self._wall_geom_ids
     centres = data.geom_xpos[self._mover_geom_ids]
-    offsets = centres[None, :, :] - data.geom_xpos[walls][:, None, :]
-    # Into each box's frame: local = R^T (p - c).
-    local = np.einsum('wij,wmi->wmj', data.geom_xmat[walls].reshape(-1, 3, 3),
-                      offsets)
-    outside = np.maximum(np.abs(local) - self._wall_half_sizes[:, None, :], 0)
-    return np.linalg.norm(outside, axis=-1) - self._mover_rbound[None, :]
+    walls = data.geom_xpos[self._wall_geom_ids]
+    outside = np.maximum(
+        np.abs(centres[None, :, :] - walls[:, None, :])
+        - self._wall_half_sizes[:, None, :], 0.0)
+    return np.sqrt((outside * outside).sum(-1)) - self._mover_rbound[None, :]
 
   def _update_progress(self, physics, com, tilt, payload_pos, payload_vel,
                        contacts):
     progress, world = self._progress, self._arena.current
     corridor = self._arena.corridor
-    time_s = float(physics.data.time)
+    time_s = float(physics.data.ptr.time)
     if progress.crashed or progress.success_time_s is not None:
       return
-    if not np.all(np.isfinite(physics.data.qpos)) or np.any(
-        physics.data.warning.number[_DIVERGENCE_WARNINGS]):
+    data = physics.data.ptr
+    if not np.isfinite(data.qpos).all() or data.warning.number[
+        _DIVERGENCE_WARNINGS].any():
       progress.crashed, progress.failure_reason = True, 'physics_error'
       return
     if tilt > MAX_TILT_RAD:
@@ -394,19 +398,18 @@ class Transport(composer.Task):
       progress.through_passage = True
     if progress.through_passage and not contacts['payload_vehicle']:
       progress.released = True
-    in_zone = np.hypot(payload_pos[0] - world.drop_x_m,
-                       payload_pos[1] - world.drop_y_m) <= (
-                           self._arena.drop_zone_radius_m)
-    at_rest = (np.linalg.norm(payload_vel) < AT_REST_SPEED_M_S
+    in_zone = math.hypot(payload_pos[0] - world.drop_x_m,
+                         payload_pos[1] - world.drop_y_m) <= (
+                             self._arena.drop_zone_radius_m)
+    at_rest = (math.hypot(*payload_vel) < AT_REST_SPEED_M_S
                and contacts['payload_floor']
                and not contacts['payload_vehicle'])
     progress.at_rest_in_zone = bool(progress.released and in_zone and at_rest)
     if progress.at_rest_in_zone:
-      away = np.hypot(com[0] - payload_pos[0],
-                      com[1] - payload_pos[1]) > EXIT_DISTANCE_M
+      away = math.hypot(com[0] - payload_pos[0],
+                        com[1] - payload_pos[1]) > EXIT_DISTANCE_M
       stable = (tilt < EXIT_MAX_TILT_RAD and com[2] > EXIT_MIN_ALTITUDE_M
-                and np.linalg.norm(
-                    physics.data.ptr.cvel[self._vehicle_body_id, 3:])
+                and math.hypot(*data.cvel[self._vehicle_body_id, 3:])
                 < EXIT_MAX_SPEED_M_S)
       if away and stable:
         progress.exited = True
