@@ -531,11 +531,37 @@ class PerceptionCamera(observable.MJCFCamera):
     return get_observation
 
 
+class SensorReading(observable.MJCFFeature):
+  """`MJCFFeature('sensordata', ...)` that reads MjData by index.
+
+  The observation updater calls each observable every control step; going
+  through a binding there costs more than the read. The sensors' slice of
+  `sensordata` is looked up once per compiled model instead. The values are
+  the same.
+  """
+
+  def __init__(self, sensors, **kwargs):
+    super().__init__('sensordata', sensors, **kwargs)
+
+  def _callable(self, physics):
+    sensors = self._mjcf_element
+    sensors = sensors if isinstance(sensors, (list, tuple)) else [sensors]
+    model = physics.model
+    indices = np.concatenate([
+        np.arange(model.sensor_adr[i], model.sensor_adr[i] + model.sensor_dim[i])
+        for i in (physics.bind(s).element_id for s in sensors)])
+    start, stop = int(indices[0]), int(indices[-1]) + 1
+    data = physics.data.ptr
+    if np.array_equal(indices, np.arange(start, stop)):
+      return lambda: data.sensordata[start:stop].copy()
+    return lambda: data.sensordata[indices]
+
+
 class MorphingQuadcopterObservables(composer.Observables):
   """State-estimator, IMU, tip-force, morph-state and camera observables."""
 
   def _sensor(self, name):
-    return observable.MJCFFeature('sensordata', self._entity.sensors[name])
+    return SensorReading(self._entity.sensors[name])
 
   @composer.observable
   def position(self):
@@ -563,8 +589,7 @@ class MorphingQuadcopterObservables(composer.Observables):
 
   @composer.observable
   def tip_forces(self):
-    return observable.MJCFFeature('sensordata',
-                                  self._entity.sensors['tip_forces'])
+    return self._sensor('tip_forces')
 
   @composer.observable
   def morph_state(self):

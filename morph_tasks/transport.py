@@ -104,11 +104,14 @@ class Transport(composer.Task):
       obs.enabled = True
     self._progress = Progress()
     self._log = None
+    self._brief_array = None
 
   def _brief_observation(self, physics):
     del physics
-    brief = self.mission_brief()
-    return np.array(brief['pickup_xy_m'] + brief['drop_xy_m'])
+    if self._brief_array is None:  # Once per episode: the world is fixed.
+      brief = self.mission_brief()
+      self._brief_array = np.array(brief['pickup_xy_m'] + brief['drop_xy_m'])
+    return self._brief_array.copy()
 
   def _standing_height(self):
     """Hub height at which the open members just touch the floor."""
@@ -192,6 +195,7 @@ class Transport(composer.Task):
         friction=world.payload_friction)
 
   def initialize_episode(self, physics, random_state):
+    self._brief_array = None
     world = self._arena.current
     self._vehicle.set_pose(
         physics, position=(*VEHICLE_START_XY_M, self._standing_height_m),
@@ -292,22 +296,21 @@ class Transport(composer.Task):
     data = physics.data.ptr
     body = self._vehicle_body_id
     com = data.subtree_com[body].copy()
-    tilt = float(np.arccos(np.clip(data.xmat[body, 8], -1.0, 1.0)))
+    tilt = math.acos(min(1.0, max(-1.0, float(data.xmat[body, 8]))))
     tips = data.site_xpos[self._tip_point_ids]  # Fancy indexing: a copy.
     payload_pos = data.geom_xpos[self._payload_geom_id].copy()
-    payload_vel = self._payload_velocity(physics)
     contact_pairs = _contact_pairs(physics)
     contacts = self._contact_summary(contact_pairs)
     self._update_wall_clearance(physics)
     airborne = (payload_pos[2] > self._payload.resting_height_m
                 + LIFTED_CLEARANCE_M and not contacts['payload_floor'])
+    grip_force_n = (self._grip_force_n(physics, contact_pairs)
+                    if contacts['payload_vehicle'] else 0.0)
     self._log.append(time_s=float(data.time), hub=data.xpos[body].copy(),
                      com=com, tilt=tilt, tips=tips, payload=payload_pos,
                      payload_held=contacts['payload_vehicle'],
-                     payload_airborne=airborne,
-                     grip_force_n=self._grip_force_n(physics, contact_pairs))
-    self._update_progress(physics, com, tilt, payload_pos, payload_vel,
-                          contacts)
+                     payload_airborne=airborne, grip_force_n=grip_force_n)
+    self._update_progress(physics, com, tilt, payload_pos, contacts)
 
   def _payload_velocity(self, physics):
     vel = np.zeros(6)
@@ -369,8 +372,7 @@ class Transport(composer.Task):
         - self._wall_half_sizes[:, None, :], 0.0)
     return np.sqrt((outside * outside).sum(-1)) - self._mover_rbound[None, :]
 
-  def _update_progress(self, physics, com, tilt, payload_pos, payload_vel,
-                       contacts):
+  def _update_progress(self, physics, com, tilt, payload_pos, contacts):
     progress, world = self._progress, self._arena.current
     corridor = self._arena.corridor
     time_s = float(physics.data.ptr.time)
@@ -401,9 +403,10 @@ class Transport(composer.Task):
     in_zone = math.hypot(payload_pos[0] - world.drop_x_m,
                          payload_pos[1] - world.drop_y_m) <= (
                              self._arena.drop_zone_radius_m)
-    at_rest = (math.hypot(*payload_vel) < AT_REST_SPEED_M_S
-               and contacts['payload_floor']
-               and not contacts['payload_vehicle'])
+    at_rest = (progress.released and contacts['payload_floor']
+               and not contacts['payload_vehicle']
+               and math.hypot(*self._payload_velocity(physics))
+               < AT_REST_SPEED_M_S)
     progress.at_rest_in_zone = bool(progress.released and in_zone and at_rest)
     if progress.at_rest_in_zone:
       away = math.hypot(com[0] - payload_pos[0],
@@ -431,15 +434,16 @@ class Transport(composer.Task):
     """Progress in [0, 1) within a stage, from distances in the world."""
     log, world = self._log, self._arena.current
     com, payload = log.last('com'), log.last('payload')
+    apart = math.hypot(com[0] - payload[0], com[1] - payload[1])
     if stage == 0:  # Bring the vehicle over the payload.
-      return 0.9 * np.exp(-np.linalg.norm(com[:2] - payload[:2]))
+      return 0.9 * math.exp(-apart)
     if stage in (1, 2):  # Carry it toward and through the corridor.
       target = self._arena.corridor.exit_x_m
-      return 0.9 * np.exp(-max(0.0, target - payload[0]))
+      return 0.9 * math.exp(-max(0.0, target - payload[0]))
     if stage in (3, 4):  # Put it into the zone.
-      return 0.9 * np.exp(-np.hypot(payload[0] - world.drop_x_m,
-                                    payload[1] - world.drop_y_m))
-    return 0.9 * min(1.0, np.hypot(*(com[:2] - payload[:2])) / EXIT_DISTANCE_M)
+      return 0.9 * math.exp(-math.hypot(payload[0] - world.drop_x_m,
+                                        payload[1] - world.drop_y_m))
+    return 0.9 * min(1.0, apart / EXIT_DISTANCE_M)
 
   def should_terminate_episode(self, physics):
     return self._progress.crashed or self._progress.exited
