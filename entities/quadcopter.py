@@ -81,15 +81,18 @@ FRONT_CAMERA_FOVY_DEG = 70.0
 FRONT_CAMERA_PITCH_DOWN_DEG = 45.0
 DOWN_CAMERA_POS_M = (0.0, 0.0, -HUB_HALF_SIZE_M[2] - 0.005)
 FRONT_CAMERA_POS_M = (HUB_HALF_SIZE_M[0] + 0.005, 0.0, 0.0)
-# Perception cameras refresh at 2.5 Hz: often enough for the planner, which
-# hovers while it looks, and rendering is the largest cost of a mission. The
-# task turns the period into physics steps (`camera_update_interval`).
-CAMERA_PERIOD_S = 0.4
+# Perception cameras refresh slowly: rendering is the largest cost of a
+# mission, and the planner hovers while it looks. The down camera, which
+# finds the payload, at 2.5 Hz; the front camera, which measures a passage
+# that does not move, at 1.25 Hz. The task turns the periods into physics
+# steps (`camera_update_interval`).
+DOWN_CAMERA_PERIOD_S = 0.4
+FRONT_CAMERA_PERIOD_S = 0.8
 
 
-def camera_update_interval(physics_timestep_s):
-  """Physics steps between camera frames at `CAMERA_PERIOD_S`."""
-  return max(1, int(round(CAMERA_PERIOD_S / physics_timestep_s)))
+def camera_update_interval(period_s, physics_timestep_s):
+  """Physics steps between camera frames `period_s` apart."""
+  return max(1, int(round(period_s / physics_timestep_s)))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -595,26 +598,33 @@ class MorphingQuadcopterObservables(composer.Observables):
   def morph_state(self):
     return self._sensor('morph_state')
 
-  def _camera(self, element):
+  def _camera(self, element, period_s):
     return PerceptionCamera(
         element, height=CAMERA_HEIGHT_PX, width=CAMERA_WIDTH_PX,
-        update_interval=camera_update_interval(0.002),
+        # At the default 2 ms physics step; the task sets its own.
+        update_interval=camera_update_interval(period_s, 0.002),
         render_flag_overrides={'shadow': False, 'reflection': False,
                                'skybox': False})
 
   @composer.observable
   def down_camera(self):
-    return self._camera(self._entity.down_camera)
+    return self._camera(self._entity.down_camera, DOWN_CAMERA_PERIOD_S)
 
   @composer.observable
   def front_camera(self):
-    return self._camera(self._entity.front_camera)
+    return self._camera(self._entity.front_camera, FRONT_CAMERA_PERIOD_S)
 
   @property
   def proprioception(self):
     return [self.position, self.orientation, self.linear_velocity,
             self.angular_velocity, self.gyro, self.accelerometer,
             self.tip_forces, self.morph_state]
+
+  @property
+  def camera_periods_s(self):
+    """Each perception camera observable with its frame period (s)."""
+    return ((self.down_camera, DOWN_CAMERA_PERIOD_S),
+            (self.front_camera, FRONT_CAMERA_PERIOD_S))
 
   @property
   def vision(self):

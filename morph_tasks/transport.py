@@ -90,10 +90,10 @@ class Transport(composer.Task):
 
     for obs in self._vehicle.observables.proprioception:
       obs.enabled = True
-    for obs in self._vehicle.observables.vision:
+    for obs, period_s in self._vehicle.observables.camera_periods_s:
       obs.enabled = True
       obs.update_interval = quadcopter.camera_update_interval(
-          physics_timestep_s)
+          period_s, physics_timestep_s)
     self._task_observables = {
         'mission_time': observable.Generic(lambda physics: np.array(
             [physics.data.time])),
