@@ -169,8 +169,10 @@ class TestEveryTask:
     task = env.task
     task.vehicle.set_pose(env.physics, position=position)
     hover = np.append(np.full(4, task.calibration.mass_kg * 9.81 / 4), 0.0)
-    for _ in range(22):  # Longer than a camera refresh (0.4 s).
-      timestep = env.step(hover)
+    slowest_period_s = max(
+        period for _, period in task.vehicle.observables.camera_periods_s)
+    for _ in range(int(np.ceil(slowest_period_s / env.control_timestep())) + 2):
+      timestep = env.step(hover)  # Until both cameras have refreshed.
     return timestep.observation
 
 
