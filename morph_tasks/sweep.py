@@ -63,6 +63,7 @@ from entities import rendering as _rendering  # pylint: disable=unused-import
 
 import numpy as np
 
+from morph_tasks import metrics as metrics_lib
 from morph_tasks import registry
 from morph_tasks import sweep_stats
 
@@ -93,16 +94,7 @@ _RANGE = flags.DEFINE_multi_string(
 _SUMMARIZE = flags.DEFINE_string(
     'summarize', None, 'Only summarize this results file (no trials).')
 
-# SPEC.md section 7.
-METRIC_KEYS = (
-    'success', 'failure_reason', 'mission_time_s', 'rms_position_error_m',
-    'max_x_overshoot_m', 'max_z_overshoot_m', 'final_drop_error_m',
-    'open_arm_radius_m', 'compact_arm_radius_m', 'arm_radius_reduction_pct',
-    'open_footprint_area_m2', 'min_footprint_area_m2',
-    'footprint_reduction_pct', 'corridor_width_m', 'min_wall_clearance_m',
-    'wall_contacts', 'payload_position_error_m', 'payload_size_error_pct',
-    'shape_true', 'shape_estimate', 'passage_width_error_m', 'grasp_force_n',
-    'grasp_force_margin_n')
+METRIC_KEYS = metrics_lib.METRIC_KEYS  # SPEC.md section 7.
 BACKENDS = ('process', 'ray')
 ERROR_REASON = 'error'
 PROGRESS_EVERY_S = 30.0

@@ -9,6 +9,7 @@ import pytest
 
 import morph_tasks
 from agents import ScriptedAgent
+from morph_tasks import metrics
 
 # The issue's bars for the paper missions (the paper's own numbers beside).
 MAX_RMS_M = 0.10  # Paper: 0.27-0.31.
@@ -33,6 +34,7 @@ def _fly(name, **overrides):
 def test_paper_mission_succeeds_and_beats_the_paper(shape):
   env, _, result = _fly(f'paper_{shape}')
   m = result.metrics
+  assert tuple(m) == metrics.METRIC_KEYS  # SPEC.md section 7, in order.
   assert m['success'], m['failure_reason']
   assert m['mission_time_s'] <= 45.0
   assert m['rms_position_error_m'] <= MAX_RMS_M
