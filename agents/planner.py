@@ -49,6 +49,10 @@ class PlannerParameters:
   carry_accel_m_s2: float = 0.6
   # The scouting circle of the paper, r_s and w_s.
   scouting_radius_m: float = 0.3
+  min_scouting_radius_m: float = 0.05
+  # Keep the open members this far from the barrier while scouting.
+  barrier_clearance_m: float = 0.1
+  survey_back_off_m: float = 0.6
   scouting_omega_rad_s: float = 2 * np.pi / 5.0
   scouting_min_time_s: float = 2.0
   scouting_max_turns: float = 1.5
@@ -87,6 +91,9 @@ class MissionPlanner:
             calibration.proximal_open_angle_rad)
         + calibration.distal_length_m * np.cos(
             calibration.distal_open_angle_rad) + calibration.tip_radius_m)
+    # How far the open members reach from the body axis.
+    self._open_reach_m = (calibration.closing_tip_radius_m[0]
+                          + calibration.tip_radius_m)
     self.reset()
 
   def reset(self):
@@ -150,20 +157,39 @@ class MissionPlanner:
   def _step_takeoff(self, time_s, tip_forces_n):
     del tip_forces_n
     if self._finished(time_s):
+      # First to a point short of the pickup, from where the front camera
+      # can measure the barrier before the open members go near it.
       pickup = np.asarray(self._brief.pickup_xy_m, float)
-      circle_start = np.array([pickup[0], pickup[1] + self._p.scouting_radius_m,
-                               self._p.flight_height_m])
+      survey = np.array([pickup[0] - self._p.survey_back_off_m, pickup[1],
+                         self._p.flight_height_m])
       self._enter('approach', time_s,
-                  self._move(self._end_state(), circle_start, time_s))
+                  self._move(self._end_state(), survey, time_s))
 
   def _step_approach(self, time_s, tip_forces_n):
     del tip_forces_n
-    if self._finished(time_s):
+    if self._stage == 0 and self._finished(time_s,
+                                           settle_s=self._p.passage_settle_s):
+      self._scouting_radius_m = self._safe_scouting_radius()
+      pickup = np.asarray(self._brief.pickup_xy_m, float)
+      circle_start = np.array([pickup[0], pickup[1] + self._scouting_radius_m,
+                               self._p.flight_height_m])
+      self._next_stage(self._move(self._end_state(), circle_start, time_s))
+    elif self._stage == 1 and self._finished(time_s):
       self._payload_detections = []
       circle = trajectory.ScoutingCircle(
-          self._brief.pickup_xy_m, self._p.scouting_radius_m,
+          self._brief.pickup_xy_m, self._scouting_radius_m,
           self._p.scouting_omega_rad_s, self._p.flight_height_m, time_s)
       self._enter('scouting', time_s, circle)
+
+  def _safe_scouting_radius(self):
+    """r_s, shrunk so that the open members stay clear of a seen barrier."""
+    passage = self._passage_estimate()
+    if passage is None:
+      return self._p.scouting_radius_m
+    room = (passage.entrance_x_m - self._p.barrier_clearance_m
+            - self._open_reach_m - self._brief.pickup_xy_m[0])
+    return float(np.clip(room, self._p.min_scouting_radius_m,
+                         self._p.scouting_radius_m))
 
   def _step_scouting(self, time_s, tip_forces_n):
     del tip_forces_n

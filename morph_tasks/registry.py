@@ -67,8 +67,11 @@ OVERRIDES = {
     'payload_yaw': (('payload_yaw_rad',),
                     (_Range(-np.pi / 2, np.pi / 2, unit=' rad'),)),
 }
-# Keep this much floor between the payload, the barrier and the drop zone.
-MIN_GAP_TO_BARRIER_M = 0.4
+# The pickup spot and the drop zone's centre lie at least this far from the
+# barrier: the vehicle must hover over each with its members open (they
+# reach OPEN_CAGE_SPAN_M / 2 plus a tip from the axis), with room to spare.
+MIN_GAP_TO_BARRIER_M = round(
+    OPEN_CAGE_SPAN_M / 2 + 2 * quadcopter.TIP_RADIUS_M + 0.1, 2)
 
 
 def parse_overrides(items):
@@ -138,13 +141,13 @@ def _bounds(value):
 
 def _check_consistent(layout):
   """Cross-checks: pickup before the barrier, drop zone after it."""
-  pickup_hi = _bounds(layout.pickup_x_m)[1] + _bounds(layout.payload_size_m)[1]
+  pickup_hi = _bounds(layout.pickup_x_m)[1]
   entrance_lo, entrance_hi = _bounds(layout.corridor_x_m)
   exit_hi = entrance_hi + _bounds(layout.corridor_length_m)[1]
   drop_lo = _bounds(layout.drop_x_m)[0]
   if pickup_hi + MIN_GAP_TO_BARRIER_M > entrance_lo:
     raise ValueError(
-        f'the pickup spot (x up to {pickup_hi:.2f} m with the payload) must '
+        f'the pickup spot (x up to {pickup_hi:.2f} m) must '
         f'lie at least {MIN_GAP_TO_BARRIER_M} m before the corridor entrance '
         f'(x from {entrance_lo:.2f} m)')
   if exit_hi + MIN_GAP_TO_BARRIER_M > drop_lo:
