@@ -136,3 +136,21 @@ def test_scouting_follows_the_papers_circle(calibration):
     t += DT_S
   assert planner.phase == 'scouting'
   assert t - start > p.scouting_min_time_s
+
+
+def test_open_members_keep_clear_of_a_near_barrier(calibration):
+  """Before the grasp the open members never reach within 0.1 m of it."""
+  entrance_x = 2.9
+  _, phases, references, _ = _fly(
+      calibration, _payload(xy=(2.0, 0.0)),
+      PassageEstimate(width_m=0.7, centre_y_m=0.0, entrance_x_m=entrance_x))
+  assert 'scouting' in phases
+  open_reach = calibration.closing_tip_radius_m[0] + calibration.tip_radius_m
+  positions = np.array([r.position for r in references])
+  # Until the descent (below the alignment height, after the take-off) the
+  # members are open.
+  airborne = np.flatnonzero(positions[:, 2] > 1.49)[0]
+  first_descent = airborne + np.flatnonzero(
+      positions[airborne:, 2] < 1.2 - 1e-6)[0]
+  reach_x = positions[:first_descent, 0].max() + open_reach
+  assert reach_x <= entrance_x - 0.1 + 1e-6
