@@ -69,7 +69,6 @@ class PlannerParameters:
   release_clearance_m: float = 0.02
   release_open_s: float = 0.8
   exit_distance_m: float = 1.0
-  past_passage_m: float = 0.7
   max_grasp_attempts: int = 3
   max_payload_width_m: float = 0.30  # Wider than this: too big for the cage.
   landing_offset_m: float = 0.9  # Land this far short of the payload.

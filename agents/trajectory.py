@@ -95,11 +95,6 @@ class ScoutingCircle:
     self.ramp_s = float(ramp_s)
     self.yaw_rad = float(yaw_rad)
 
-  @property
-  def start_position(self):
-    return np.array([self.centre_xy[0], self.centre_xy[1] + self.radius_m,
-                     self.height_m])
-
   def sample(self, time_s):
     t = max(time_s - self.start_time_s, 0.0)
     w, ramp = self.omega_rad_s, self.ramp_s

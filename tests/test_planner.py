@@ -64,6 +64,7 @@ def test_phases_follow_the_papers_order(calibration):
       calibration, _payload(),
       PassageEstimate(width_m=0.6, centre_y_m=0.0, entrance_x_m=3.2))
   assert tuple(phases) == PAPER_ORDER
+  assert set(phases) <= set(planner_lib.PHASES)
   assert planner.abort_reason is None
   assert planner.grasp_record.passed
 
