@@ -84,15 +84,6 @@ class MissionPlanner:
     self._calibration = calibration
     self._p = parameters
     self.grasp = grasp_lib.GraspController(calibration, grasp_parameters)
-    self._standing_height_m = (
-        -calibration.hip_height_m
-        + calibration.proximal_length_m * np.cos(
-            calibration.proximal_open_angle_rad)
-        + calibration.distal_length_m * np.cos(
-            calibration.distal_open_angle_rad) + calibration.tip_radius_m)
-    # How far the open members reach from the body axis.
-    self._open_reach_m = (calibration.closing_tip_radius_m[0]
-                          + calibration.tip_radius_m)
     self.reset()
 
   def reset(self):
@@ -186,7 +177,7 @@ class MissionPlanner:
     if passage is None:
       return self._p.scouting_radius_m
     room = (passage.entrance_x_m - self._p.barrier_clearance_m
-            - self._open_reach_m - self._brief.pickup_xy_m[0])
+            - self._calibration.open_reach_m - self._brief.pickup_xy_m[0])
     return float(np.clip(room, self._p.min_scouting_radius_m,
                          self._p.scouting_radius_m))
 
@@ -340,7 +331,7 @@ class MissionPlanner:
     """Clear of the payload, then slowly down onto the open members."""
     if self._stage == 0 and self._finished(time_s):
       goal = self._end_state().position.copy()
-      goal[2] = self._standing_height_m - self._p.landed_height_margin_m
+      goal[2] = self._calibration.standing_height_m - self._p.landed_height_margin_m
       self._next_stage(self._vertical(self._end_state(), goal, time_s,
                                       slow=True))
     elif self._stage == 1:
@@ -360,7 +351,7 @@ class MissionPlanner:
     start = self._segment.sample(time_s)
     pickup = np.asarray(self._brief.pickup_xy_m, float)
     clear = np.array([pickup[0] - self._p.landing_offset_m, pickup[1],
-                      self._standing_height_m + 0.3])
+                      self._calibration.standing_height_m + 0.3])
     self._enter('landing', time_s, self._move(start, clear, time_s))
 
   def _enter(self, phase, time_s, segment):

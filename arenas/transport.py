@@ -83,6 +83,19 @@ class WorldLayout:
                    for field in dataclasses.fields(self))
 
 
+def value_bounds(value):
+  """(low, high) of a layout field: a uniform distribution's, or a number's."""
+  if isinstance(value, distributions.Uniform):
+    return float(value.low), float(value.high)
+  return float(value), float(value)
+
+
+def nominal_value(value):
+  """A fixed number as it is; a uniform distribution's centre."""
+  low, high = value_bounds(value)
+  return (low + high) / 2
+
+
 # Paper, Table I and II: payload at x_o, drop zone at x_g, a 0.60 m passage
 # for box and cylinder and 0.69 m for the sphere (set by the task).
 PAPER_LAYOUT = WorldLayout()

@@ -147,6 +147,19 @@ class VehicleCalibration:
   morph_servo_kp: float
   morph_servo_max_force: float
 
+  @property
+  def standing_height_m(self):
+    """Hub height at which the open members just touch a flat floor."""
+    return (-self.hip_height_m
+            + self.proximal_length_m * np.cos(self.proximal_open_angle_rad)
+            + self.distal_length_m * np.cos(self.distal_open_angle_rad)
+            + self.tip_radius_m)
+
+  @property
+  def open_reach_m(self):
+    """How far the open members reach from the body axis (to the tips' rim)."""
+    return self.closing_tip_radius_m[0] + self.tip_radius_m
+
   def tip_radius_at(self, theta_rad):
     return float(np.interp(theta_rad, self.closing_theta_rad,
                            self.closing_tip_radius_m))

@@ -8,9 +8,8 @@ import dataclasses
 import numbers
 
 import numpy as np
-from dm_control.composer.variation import distributions
 
-from arenas.transport import PAPER_LAYOUT, random_layout
+from arenas.transport import PAPER_LAYOUT, random_layout, value_bounds
 from entities import quadcopter
 from entities.payloads import PAYLOAD_SHAPES
 from morph_tasks import environment
@@ -133,18 +132,12 @@ def apply_overrides(layout, **overrides):
   return layout
 
 
-def _bounds(value):
-  if isinstance(value, distributions.Uniform):
-    return float(value.low), float(value.high)
-  return float(value), float(value)
-
-
 def _check_consistent(layout):
   """Cross-checks: pickup before the barrier, drop zone after it."""
-  pickup_hi = _bounds(layout.pickup_x_m)[1]
-  entrance_lo, entrance_hi = _bounds(layout.corridor_x_m)
-  exit_hi = entrance_hi + _bounds(layout.corridor_length_m)[1]
-  drop_lo = _bounds(layout.drop_x_m)[0]
+  pickup_hi = value_bounds(layout.pickup_x_m)[1]
+  entrance_lo, entrance_hi = value_bounds(layout.corridor_x_m)
+  exit_hi = entrance_hi + value_bounds(layout.corridor_length_m)[1]
+  drop_lo = value_bounds(layout.drop_x_m)[0]
   if pickup_hi + MIN_GAP_TO_BARRIER_M > entrance_lo:
     raise ValueError(
         f'the pickup spot (x up to {pickup_hi:.2f} m) must '

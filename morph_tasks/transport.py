@@ -12,9 +12,9 @@ import mujoco
 import numpy as np
 from dm_control import composer
 from dm_control.composer.observation import observable
-from dm_control.composer.variation import distributions
 
 from arenas.transport import TransportArena
+from arenas.transport import nominal_value
 from entities import quadcopter
 from entities.payloads import Payload
 
@@ -86,7 +86,8 @@ class Transport(composer.Task):
     self.set_timesteps(control_timestep=control_timestep_s,
                        physics_timestep=physics_timestep_s)
     self._calibration = self._vehicle.calibration()
-    self._standing_height_m = self._standing_height()
+    # A hair above the floor, so the members settle onto it.
+    self._standing_height_m = self._calibration.standing_height_m + 1e-3
 
     for obs in self._vehicle.observables.proprioception:
       obs.enabled = True
@@ -112,14 +113,6 @@ class Transport(composer.Task):
       brief = self.mission_brief()
       self._brief_array = np.array(brief['pickup_xy_m'] + brief['drop_xy_m'])
     return self._brief_array.copy()
-
-  def _standing_height(self):
-    """Hub height at which the open members just touch the floor."""
-    c = self._calibration
-    tip_depth = (-c.hip_height_m
-                 + c.proximal_length_m * np.cos(c.proximal_open_angle_rad)
-                 + c.distal_length_m * np.cos(c.distal_open_angle_rad))
-    return tip_depth + c.tip_radius_m + 1e-3
 
   # -- Composition ----------------------------------------------------------
 
@@ -168,7 +161,8 @@ class Transport(composer.Task):
     """
     layout, world = self._arena.layout, self._arena.current
     return dict(
-        pickup_xy_m=(_nominal(layout.pickup_x_m), _nominal(layout.pickup_y_m)),
+        pickup_xy_m=(nominal_value(layout.pickup_x_m),
+                     nominal_value(layout.pickup_y_m)),
         drop_xy_m=(world.drop_x_m, world.drop_y_m))
 
   @property
@@ -263,8 +257,7 @@ class Transport(composer.Task):
     # farther than its open tips, the payload than its bounding sphere; the
     # factor of two is margin.
     corridor = self._arena.corridor
-    vehicle_reach = (self._calibration.closing_tip_radius_m[0]
-                     + self._calibration.tip_radius_m)
+    vehicle_reach = self._calibration.open_reach_m
     payload_reach = float(physics.model.geom_rbound[self._payload_geom_id])
     self._wall_zone_vehicle_x = (corridor.entrance_x_m - 2 * vehicle_reach,
                                  corridor.exit_x_m + 2 * vehicle_reach)
@@ -472,13 +465,6 @@ def _pair_set(a_ids, b_ids):
 def _contact_pairs(physics):
   """The (geom1, geom2) of each active contact, as a list of tuples."""
   return list(map(tuple, physics.data.ptr.contact.geom.tolist()))
-
-
-def _nominal(value):
-  """A fixed number as it is; a uniform distribution's centre."""
-  if isinstance(value, distributions.Uniform):
-    return (float(value.low) + float(value.high)) / 2
-  return float(value)
 
 
 class _EpisodeLog:
