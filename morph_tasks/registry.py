@@ -1,7 +1,7 @@
-"""The task registry: names, tags, and `load(name, seed, **overrides)`.
+"""The task registry: names, tags, and `load(name, seed, conditions, **overrides)`.
 
-Overrides are checked before anything is built; a bad one raises a
-ValueError that names it and its allowed range.
+Overrides and conditions are checked before anything is built; a bad one
+raises a ValueError that names it and its allowed range.
 """
 
 import dataclasses
@@ -12,6 +12,7 @@ import numpy as np
 from arenas.transport import PAPER_LAYOUT, random_layout, value_bounds
 from entities import quadcopter
 from entities.payloads import PAYLOAD_SHAPES
+from morph_tasks import conditions as conditions_lib
 from morph_tasks import environment
 from morph_tasks.transport import Transport
 
@@ -190,20 +191,24 @@ def layout_for(name, **overrides):
   return apply_overrides(factory(), **overrides)
 
 
-def load(name, seed=None, **overrides):
+def load(name, seed=None, conditions='ideal', **overrides):
   """Builds the environment of a registered task.
 
   Args:
     name: one of `ALL`.
     seed: seed of the environment's random state (None: fresh entropy).
+    conditions: a preset name of `morph_tasks.CONDITIONS` ('ideal',
+      'realistic', 'harsh'), a dict with `base=` (a preset name) and fields
+      to change, or a `morph_tasks.conditions.Conditions`.
     **overrides: world parameters to fix, see `OVERRIDES`.
 
   Returns:
     A `composer.Environment` (`environment.Environment`, whose physics
     steps with less overhead).
   """
+  conditions = conditions_lib.resolve(conditions)
   layout = layout_for(name, **overrides)
-  task = Transport(layout=layout)
+  task = Transport(layout=layout, conditions=conditions)
   return environment.Environment(
       task, time_limit=task.time_limit_s, random_state=seed,
       raise_exception_on_physics_error=False,

@@ -17,6 +17,7 @@ from arenas.transport import TransportArena
 from arenas.transport import nominal_value
 from entities import quadcopter
 from entities.payloads import Payload
+from morph_tasks import conditions as conditions_lib
 
 PHYSICS_TIMESTEP_S = 0.004
 CONTROL_TIMESTEP_S = 0.02
@@ -72,9 +73,12 @@ class Progress:
 class Transport(composer.Task):
   """Carry a payload from the pickup spot through the passage to the zone."""
 
-  def __init__(self, layout, time_limit_s=TIME_LIMIT_S,
+  def __init__(self, layout, conditions=conditions_lib.IDEAL,
+               time_limit_s=TIME_LIMIT_S,
                physics_timestep_s=PHYSICS_TIMESTEP_S,
                control_timestep_s=CONTROL_TIMESTEP_S):
+    self._conditions = conditions_lib.resolve(conditions)
+    self._drawn_conditions = None
     self._arena = TransportArena(layout=layout)
     self._vehicle = quadcopter.MorphingQuadcopter()
     self._payload = Payload(shape=self._arena.current.payload_shape)
@@ -137,6 +141,21 @@ class Transport(composer.Task):
     return self._calibration
 
   @property
+  def conditions(self):
+    """The conditions preset this task runs under (`Conditions`)."""
+    return self._conditions
+
+  @property
+  def drawn_conditions(self):
+    """This episode's draw of the conditions: the world's, not the agent's."""
+    return self._drawn_conditions
+
+  @property
+  def sensor_data_sheet(self):
+    """The sensors' published data sheet: what the agent may know of them."""
+    return self._conditions.data_sheet()
+
+  @property
   def time_limit_s(self):
     return self._time_limit_s
 
@@ -178,6 +197,8 @@ class Transport(composer.Task):
 
   def initialize_episode_mjcf(self, random_state):
     self._arena.regenerate(random_state)
+    # After the world, so a seed's world is the same under every preset.
+    self._drawn_conditions = self._conditions.draw(random_state)
     self._fit_payload_to_world()
 
   def _fit_payload_to_world(self):
