@@ -18,8 +18,8 @@ import mujoco
 import numpy as np
 from dm_control import composer
 from dm_control import mjcf
-from dm_control.composer.observation import observable
-from dm_control.mujoco import engine
+
+from entities import sensor_observables
 
 # Paper, Table I: u_max, the maximum force of one rotor.
 U_MAX_N = 15.0
@@ -65,8 +65,8 @@ KNEE_STIFFNESS_NM_PER_RAD = 0.8
 SPRING_PRELOAD_RAD = 0.5
 JOINT_DAMPING_NMS_PER_RAD = 0.15
 # Fully closed (both stops) the tips stop about 5 cm from the axis without
-# touching each other. The tendon coordinate is the mean over members of hip + knee angle, so the
-# morph command theta_m is in radians of member curl.
+# touching each other. The tendon coordinate is the mean over members of
+# hip + knee angle, so the morph command theta_m is in radians of curl.
 MORPH_SERVO_KP = 100.0
 MORPH_SERVO_MAX_FORCE = 14.0
 
@@ -81,20 +81,6 @@ FRONT_CAMERA_FOVY_DEG = 70.0
 FRONT_CAMERA_PITCH_DOWN_DEG = 45.0
 DOWN_CAMERA_POS_M = (0.0, 0.0, -HUB_HALF_SIZE_M[2] - 0.005)
 FRONT_CAMERA_POS_M = (HUB_HALF_SIZE_M[0] + 0.005, 0.0, 0.0)
-# Perception cameras refresh slowly: rendering is the largest cost of a
-# mission, and the planner hovers while it looks. The down camera, which
-# finds the payload, at 2.5 Hz; the front camera, which measures a passage
-# that does not move, at 1.25 Hz. The task turns the periods into physics
-# steps (`camera_update_interval`).
-DOWN_CAMERA_PERIOD_S = 0.4
-FRONT_CAMERA_PERIOD_S = 0.8
-
-
-def camera_update_interval(period_s, physics_timestep_s):
-  """Physics steps between camera frames `period_s` apart."""
-  return max(1, int(round(period_s / physics_timestep_s)))
-
-
 @dataclasses.dataclass(frozen=True)
 class CameraCalibration:
   """A pinhole camera's intrinsics and its mounting on the body."""
@@ -525,59 +511,11 @@ class MorphingQuadcopter(composer.Entity):
         morph_servo_max_force=MORPH_SERVO_MAX_FORCE)
 
 
-class PerceptionCamera(observable.MJCFCamera):
-  """An `MJCFCamera` that keeps one renderer per physics, not one per frame.
-
-  dm_control's `MJCFCamera` renders through `physics.render`, which builds
-  and frees a MuJoCo scene for every frame: about as long as drawing a small
-  image in software GL. The pixels are the same either way.
-  """
-
-  def _callable(self, physics):
-    camera = engine.Camera(physics, height=self.height, width=self.width,
-                           camera_id=self._mjcf_element.full_identifier)
-
-    def get_observation():
-      pixels = camera.render(depth=self.depth, segmentation=self.segmentation,
-                             scene_option=self.scene_option,
-                             render_flag_overrides=self.render_flag_overrides)
-      # The renderer reuses its buffer: hand out a copy.
-      return np.array(np.atleast_3d(pixels))
-
-    return get_observation
-
-
-class SensorReading(observable.MJCFFeature):
-  """`MJCFFeature('sensordata', ...)` that reads MjData by index.
-
-  The observation updater calls each observable every control step; going
-  through a binding there costs more than the read. The sensors' slice of
-  `sensordata` is looked up once per compiled model instead. The values are
-  the same.
-  """
-
-  def __init__(self, sensors, **kwargs):
-    super().__init__('sensordata', sensors, **kwargs)
-
-  def _callable(self, physics):
-    sensors = self._mjcf_element
-    sensors = sensors if isinstance(sensors, (list, tuple)) else [sensors]
-    model = physics.model
-    indices = np.concatenate([
-        np.arange(model.sensor_adr[i], model.sensor_adr[i] + model.sensor_dim[i])
-        for i in (physics.bind(s).element_id for s in sensors)])
-    start, stop = int(indices[0]), int(indices[-1]) + 1
-    data = physics.data.ptr
-    if np.array_equal(indices, np.arange(start, stop)):
-      return lambda: data.sensordata[start:stop].copy()
-    return lambda: data.sensordata[indices]
-
-
 class MorphingQuadcopterObservables(composer.Observables):
   """State-estimator, IMU, tip-force, morph-state and camera observables."""
 
   def _sensor(self, name):
-    return SensorReading(self._entity.sensors[name])
+    return sensor_observables.SensorReading(self._entity.sensors[name])
 
   @composer.observable
   def position(self):
@@ -611,21 +549,37 @@ class MorphingQuadcopterObservables(composer.Observables):
   def morph_state(self):
     return self._sensor('morph_state')
 
-  def _camera(self, element, period_s):
-    return PerceptionCamera(
-        element, height=CAMERA_HEIGHT_PX, width=CAMERA_WIDTH_PX,
-        # At the default 2 ms physics step; the task sets its own.
-        update_interval=camera_update_interval(period_s, 0.002),
-        render_flag_overrides={'shadow': False, 'reflection': False,
-                               'skybox': False})
+  def _camera(self, element, depth):
+    # A camera's colour and depth observables share one render a frame.
+    frames = vars(self).setdefault('_camera_frames', {})
+    if element.name not in frames:
+      frames[element.name] = sensor_observables.CameraFrames(
+          element, height=CAMERA_HEIGHT_PX, width=CAMERA_WIDTH_PX,
+          # No shadows or reflections, which cost a render pass each.
+          render_flag_overrides={'shadow': False, 'reflection': False,
+                                 'skybox': False})
+    # The task sets the rate (`update_interval`) and the latency (`delay`).
+    return sensor_observables.PerceptionCamera(
+        frames[element.name], element, depth=depth,
+        height=CAMERA_HEIGHT_PX, width=CAMERA_WIDTH_PX)
 
   @composer.observable
   def down_camera(self):
-    return self._camera(self._entity.down_camera, DOWN_CAMERA_PERIOD_S)
+    return self._camera(self._entity.down_camera, depth=False)
 
   @composer.observable
   def front_camera(self):
-    return self._camera(self._entity.front_camera, FRONT_CAMERA_PERIOD_S)
+    return self._camera(self._entity.front_camera, depth=False)
+
+  @composer.observable
+  def down_camera_depth(self):
+    """Z-depth (m, float32, (h, w, 1)) of the down camera's frame."""
+    return self._camera(self._entity.down_camera, depth=True)
+
+  @composer.observable
+  def front_camera_depth(self):
+    """Z-depth (m, float32, (h, w, 1)) of the front camera's frame."""
+    return self._camera(self._entity.front_camera, depth=True)
 
   @property
   def proprioception(self):
@@ -634,11 +588,12 @@ class MorphingQuadcopterObservables(composer.Observables):
             self.tip_forces, self.morph_state]
 
   @property
-  def camera_periods_s(self):
-    """Each perception camera observable with its frame period (s)."""
-    return ((self.down_camera, DOWN_CAMERA_PERIOD_S),
-            (self.front_camera, FRONT_CAMERA_PERIOD_S))
+  def cameras(self):
+    """{'down' | 'front': (colour observable, depth observable)}."""
+    return {'down': (self.down_camera, self.down_camera_depth),
+            'front': (self.front_camera, self.front_camera_depth)}
 
   @property
   def vision(self):
-    return [self.down_camera, self.front_camera]
+    """Every camera observable, colour and depth."""
+    return [obs for pair in self.cameras.values() for obs in pair]

@@ -8,6 +8,7 @@ import dataclasses
 import numbers
 
 import numpy as np
+from dm_control import composer
 
 from arenas.transport import PAPER_LAYOUT, random_layout, value_bounds
 from entities import quadcopter
@@ -213,6 +214,8 @@ def load(name, seed=None, conditions='ideal', **overrides):
       task, time_limit=task.time_limit_s, random_state=seed,
       raise_exception_on_physics_error=False,
       strip_singleton_obs_buffer_dim=True,
+      # A delayed reading holds the first one until it arrives, not zeros.
+      delayed_observation_padding=composer.ObservationPadding.INITIAL_VALUE,
       # A fixed world compiles to the same model every episode: compile it
       # once (on the first reset) instead of on every reset. Drawing a fixed
       # layout takes nothing from the random state, so episodes are the same.

@@ -18,6 +18,7 @@ from arenas.transport import nominal_value
 from entities import quadcopter
 from entities.payloads import Payload
 from morph_tasks import conditions as conditions_lib
+from morph_tasks import sensing
 
 PHYSICS_TIMESTEP_S = 0.004
 CONTROL_TIMESTEP_S = 0.02
@@ -93,12 +94,9 @@ class Transport(composer.Task):
     # A hair above the floor, so the members settle onto it.
     self._standing_height_m = self._calibration.standing_height_m + 1e-3
 
-    for obs in self._vehicle.observables.proprioception:
-      obs.enabled = True
-    for obs, period_s in self._vehicle.observables.camera_periods_s:
-      obs.enabled = True
-      obs.update_interval = quadcopter.camera_update_interval(
-          period_s, physics_timestep_s)
+    self._sensors = sensing.VehicleSensors(
+        self._vehicle.observables, self._conditions, physics_timestep_s,
+        control_timestep_s)
     self._task_observables = {
         'mission_time': observable.Generic(lambda physics: np.array(
             [physics.data.time])),
@@ -154,6 +152,11 @@ class Transport(composer.Task):
   def sensor_data_sheet(self):
     """The sensors' published data sheet: what the agent may know of them."""
     return self._conditions.data_sheet()
+
+  @property
+  def sensors(self):
+    """The vehicle's sensors as these conditions configure them."""
+    return self._sensors
 
   @property
   def time_limit_s(self):

@@ -22,6 +22,7 @@ import morph_tasks
 from arenas.transport import PAPER_LAYOUT, TransportArena, WorldLayout
 from arenas.transport import random_layout
 from morph_tasks import registry
+from morph_tasks import sensing
 from morph_tasks.metrics import arm_radius, footprint_area
 
 CONTROL_TIMESTEP_S = 0.02
@@ -169,8 +170,8 @@ class TestEveryTask:
     task = env.task
     task.vehicle.set_pose(env.physics, position=position)
     hover = np.append(np.full(4, task.calibration.mass_kg * 9.81 / 4), 0.0)
-    slowest_period_s = max(
-        period for _, period in task.vehicle.observables.camera_periods_s)
+    slowest_period_s = max(task.sensors.camera_period_s(name)
+                           for name in sensing.CAMERAS)
     for _ in range(int(np.ceil(slowest_period_s / env.control_timestep())) + 2):
       timestep = env.step(hover)  # Until both cameras have refreshed.
     return timestep.observation
