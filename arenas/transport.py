@@ -14,6 +14,7 @@ from dm_control import composer
 from dm_control.composer import variation
 from dm_control.composer.variation import distributions
 
+from entities.corridor import BARRIER_HEIGHT_M
 from entities.corridor import Corridor
 from entities.payloads import DEFAULT_MASS_KG
 from entities.payloads import PAYLOAD_SHAPES
@@ -23,7 +24,13 @@ X_O_M = 2.0
 X_G_M = 5.0
 ARENA_X_RANGE_M = (-1.5, 7.5)
 ARENA_HALF_WIDTH_M = 3.0
-ARENA_WALL_HEIGHT_M = 3.5
+# The room is closed by a ceiling at the barrier's top, so nothing can pass
+# over the barrier.
+ARENA_WALL_HEIGHT_M = BARRIER_HEIGHT_M
+CEILING_THICKNESS_M = 0.1
+# MuJoCo draws geom groups 0-2 by default: the ceiling, in group 3, collides
+# but no camera draws it, so the overview and the sun's light see the hall.
+HIDDEN_GEOM_GROUP = 3
 DROP_ZONE_RADIUS_M = 0.3
 FLOOR_RGBA = (0.55, 0.55, 0.55, 1.0)
 DROP_ZONE_RGBA = (0.1, 0.7, 0.2, 1.0)
@@ -123,7 +130,7 @@ def random_layout(shape):
 
 
 class TransportArena(composer.Arena):
-  """A walled hall cut in two by a barrier with one corridor through it."""
+  """A closed hall cut in two by a barrier with one corridor through it."""
 
   def _build(self, layout=PAPER_LAYOUT, name='transport_arena'):
     super()._build(name=name)
@@ -159,6 +166,11 @@ class TransportArena(composer.Arena):
          (0.05, ARENA_HALF_WIDTH_M, wall_half_height))):
       root.worldbody.add('geom', name=name_, type='box', pos=pos, size=size,
                          rgba=SIDE_WALL_RGBA)
+    self._ceiling = root.worldbody.add(
+        'geom', name='ceiling', type='box',
+        pos=(centre_x, 0, ARENA_WALL_HEIGHT_M + CEILING_THICKNESS_M / 2),
+        size=(half_length, ARENA_HALF_WIDTH_M, CEILING_THICKNESS_M / 2),
+        rgba=SIDE_WALL_RGBA, group=HIDDEN_GEOM_GROUP)
     # A flat marking, not an obstacle: it has no collisions.
     self._drop_zone = root.worldbody.add(
         'geom', name='drop_zone', type='cylinder',
@@ -202,6 +214,11 @@ class TransportArena(composer.Arena):
   @property
   def floor(self):
     return self._floor
+
+  @property
+  def ceiling(self):
+    """The roof over the hall, at the barrier's top; drawn by no camera."""
+    return self._ceiling
 
   @property
   def drop_zone(self):

@@ -12,9 +12,9 @@ class Corridor(composer.Entity):
   """Two wall blocks spanning the arena's width, leaving a gap of `width_m`.
 
   The corridor runs along +x from `entrance_x_m` for `length_m`, centred on
-  `centre_y_m`. Its walls reach from the floor to well above flight height
-  and across to the arena's side walls, so the corridor is the only way
-  from the pickup side to the drop side.
+  `centre_y_m`. Its walls reach from the floor to the arena's ceiling
+  (`height_m`) and across to the arena's side walls, so the corridor is the
+  only way from the pickup side to the drop side.
   """
 
   def _build(self, width_m, length_m, entrance_x_m, centre_y_m=0.0,
@@ -47,6 +47,11 @@ class Corridor(composer.Entity):
   @property
   def walls(self):
     return tuple(self._walls)
+
+  @property
+  def height_m(self):
+    """Height of the walls, and so the top of the opening between them."""
+    return BARRIER_HEIGHT_M
 
   @property
   def width_m(self):

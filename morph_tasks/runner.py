@@ -65,9 +65,11 @@ def run_episode(env, agent, on_step=None, stage_frame_camera=None,
   phase_start = (None, 0.0)
   while True:
     action = agent.step(timestep)
+    if trace['time_s']:  # The agent's answer to the last row's time step.
+      _record_command(trace, agent)
     timestep = env.step(action)
-    _record(trace, timestep, agent)
-    phase, time_s = trace['phase'][-1], trace['time_s'][-1]
+    _record_observation(trace, timestep)
+    phase, time_s = getattr(agent, 'phase', None), trace['time_s'][-1]
     if phase != phase_start[0]:
       phase_start = (phase, time_s)
     if stage_frame_camera and phase is not None and phase not in frames and (
@@ -84,27 +86,37 @@ def run_episode(env, agent, on_step=None, stage_frame_camera=None,
       if getattr(agent, 'abort_reason', None) or (
           time_s - done_since_s > SETTLE_GRACE_S):
         break
+  _record_command(trace, None)  # The last time step gets no answer.
   _add_ground_truth(trace, task)
   return EpisodeResult(metrics=episode_metrics(task, trace, agent),
                        trace=trace, world=task.world.as_dict(), frames=frames)
 
 
-def _record(trace, timestep, agent):
-  """What only the agent and the time step know; the truth comes at the end."""
-  reference = getattr(agent, 'reference', None)
-  ref = reference.position if reference is not None else (np.nan,) * 3
+def _record_observation(trace, timestep):
+  """What the time step tells; the truth at its time comes at the end."""
   obs = timestep.observation
   forces = obs['quadcopter/tip_forces']
   trace['time_s'].append(float(obs['mission_time'][0]))
+  trace['morph_state_rad'].append(float(obs['quadcopter/morph_state'][0]))
+  for i in range(4):
+    trace[f'tip_force_{i}_n'].append(float(forces[i]))
+
+
+def _record_command(trace, agent):
+  """What `agent` commanded in answer to the last row's time step.
+
+  A row's reference is the one commanded at the row's time, so the RMS
+  error and the overshoot compare it with the position at that same
+  instant. `agent` None: no answer (NaN).
+  """
+  reference = getattr(agent, 'reference', None)
+  ref = reference.position if reference is not None else (np.nan,) * 3
   trace['phase'].append(getattr(agent, 'phase', None))
   trace['reference_x_m'].append(float(ref[0]))
   trace['reference_y_m'].append(float(ref[1]))
   trace['reference_z_m'].append(float(ref[2]))
   trace['morph_command_rad'].append(
       float(getattr(agent, 'morph_command_rad', np.nan)))
-  trace['morph_state_rad'].append(float(obs['quadcopter/morph_state'][0]))
-  for i in range(4):
-    trace[f'tip_force_{i}_n'].append(float(forces[i]))
 
 
 def _add_ground_truth(trace, task):
@@ -126,11 +138,13 @@ def episode_metrics(task, trace, agent=None):
   time_s = np.asarray(trace['time_s'])
   end_s = (progress.success_time_s if progress.success_time_s is not None
            else float(time_s[-1]))
-  window = time_s <= end_s + 1e-9
   reference = np.stack([trace['reference_x_m'], trace['reference_y_m'],
-                        trace['reference_z_m']], axis=1)[window]
+                        trace['reference_z_m']], axis=1)
+  # Up to success, over the rows the agent commanded (not the last one).
+  window = (time_s <= end_s + 1e-9) & np.isfinite(reference).all(axis=1)
+  reference = reference[window]
   actual = np.stack([trace['x_m'], trace['y_m'], trace['z_m']], axis=1)[window]
-  has_reference = bool(np.all(np.isfinite(reference))) and len(reference)
+  has_reference = bool(window.any())
 
   radii = np.asarray(trace['arm_radius_m'])
   areas = np.asarray(trace['footprint_area_m2'])
@@ -158,7 +172,7 @@ def episode_metrics(task, trace, agent=None):
   position_estimate = estimates.get('payload_position_xy_m')
   passage_estimate = estimates.get('passage_width_m')
 
-  success = bool(progress.exited and not progress.crashed
+  success = bool(progress.exited and not progress.failed
                  and task.wall_contacts == 0)
   return dict(
       success=success,
@@ -197,7 +211,7 @@ def episode_metrics(task, trace, agent=None):
 
 def _failure_reason(task, agent):
   progress = task.progress
-  if progress.crashed:
+  if progress.failed:
     return progress.failure_reason
   abort = getattr(agent, 'abort_reason', None)
   if abort:

@@ -32,6 +32,9 @@ EXIT_DISTANCE_M = 0.6  # Vehicle this far (horizontally) from the dropped payloa
 EXIT_MAX_TILT_RAD = np.deg2rad(20.0)
 EXIT_MIN_ALTITUDE_M = 0.3
 EXIT_MAX_SPEED_M_S = 1.0
+# A payload out of the cage falling this much faster than the vehicle has
+# left it (m/s): a quarter of a metre of free fall, well beyond a rattle.
+DROP_SPEED_M_S = 1.0
 VEHICLE_START_XY_M = (0.0, 0.0)
 _DIVERGENCE_WARNINGS = np.array([int(mujoco.mjtWarning.mjWARN_BADQACC),
                                  int(mujoco.mjtWarning.mjWARN_BADQPOS)])
@@ -47,7 +50,9 @@ class Progress:
   """Ground-truth mission progress.
 
   Each flag latches once reached, except `at_rest_in_zone`, which holds only
-  while the payload lies still inside the zone.
+  while the payload lies still inside the zone. `crashed` is the vehicle's
+  own failure (tilt, floor, physics); `failure_reason` names any failure
+  that ended the mission, the crashes' and the task's judgements alike.
   """
   lifted: bool = False
   in_passage: bool = False
@@ -58,6 +63,10 @@ class Progress:
   crashed: bool = False
   failure_reason: str = None
   success_time_s: float = None
+
+  @property
+  def failed(self):
+    return self.failure_reason is not None
 
   @property
   def flags(self):
@@ -72,7 +81,24 @@ class Progress:
 
 
 class Transport(composer.Task):
-  """Carry a payload from the pickup spot through the passage to the zone."""
+  """Carry a payload from the pickup spot through the passage to the zone.
+
+  The mission succeeds when the payload, lifted by contact alone, has been
+  carried through the passage, released, lies at rest inside the drop zone
+  and the vehicle has left it, clear and stable. The episode ends there, at
+  the time limit, or at the first failure, whose `progress.failure_reason`
+  is one of:
+
+  - `physics_error`: the simulation diverged.
+  - `crash_tilt`: the vehicle tilted past 60 degrees.
+  - `crash_floor`: the vehicle's frame (not its members) hit the floor.
+  - `bypassed_passage`: the vehicle or the payload was within the barrier's
+    x-range outside its opening (beside it in y, or above its top): the
+    passage is judged by where they cross, not by x alone.
+  - `payload_dropped`: the payload, once lifted, left the cage before it was
+    through the passage: out of contact with the vehicle and on the floor,
+    or falling away from the vehicle.
+  """
 
   def __init__(self, layout, conditions=conditions_lib.IDEAL,
                time_limit_s=TIME_LIMIT_S,
@@ -235,6 +261,12 @@ class Transport(composer.Task):
     self._wall_touching = False
     self._wall_contacts = 0
     self._min_wall_clearance_m = np.inf
+    corridor = self._arena.corridor
+    half_width = corridor.width_m / 2
+    # (x_lo, x_hi, y_lo, y_hi, top) of the opening, as the walls stand.
+    self._opening = (corridor.entrance_x_m, corridor.exit_x_m,
+                     corridor.centre_y_m - half_width,
+                     corridor.centre_y_m + half_width, corridor.height_m)
 
   def after_compile(self, physics, random_state):
     self._bind(physics)
@@ -337,13 +369,24 @@ class Transport(composer.Task):
     return vel[3:]
 
   def _grip_force_n(self, physics, contact_pairs):
-    """Sum of the normal forces between the payload and the vehicle."""
+    """Sum of the normal forces between the payload and the vehicle.
+
+    After the legacy step (mj_step2, then mj_step1) `data.contact` lists this
+    state's contacts but `efc_force` still holds the forces solved for the
+    previous state's, so the two do not match. Solving the constraints for
+    this state makes them agree. The next mj_step2 repeats this very solve
+    from the same warm start and overwrites every field it writes, so the
+    trajectory stays bit for bit the same.
+    """
+    model, data = physics.model.ptr, physics.data.ptr
+    mujoco.mj_fwdActuation(model, data)
+    mujoco.mj_fwdAcceleration(model, data)
+    mujoco.mj_fwdConstraint(model, data)
     total = 0.0
     for i, pair in enumerate(contact_pairs):
       if pair not in self._payload_vehicle_pairs:
         continue
-      mujoco.mj_contactForce(physics.model.ptr, physics.data.ptr, int(i),
-                             self._contact_wrench)
+      mujoco.mj_contactForce(model, data, int(i), self._contact_wrench)
       total += self._contact_wrench[0]
     return float(total)
 
@@ -393,7 +436,7 @@ class Transport(composer.Task):
     progress, world = self._progress, self._arena.current
     corridor = self._arena.corridor
     time_s = float(physics.data.ptr.time)
-    if progress.crashed or progress.success_time_s is not None:
+    if progress.failed or progress.success_time_s is not None:
       return
     data = physics.data.ptr
     if not np.isfinite(data.qpos).all() or data.warning.number[
@@ -406,10 +449,19 @@ class Transport(composer.Task):
     if contacts['hull_floor']:
       progress.crashed, progress.failure_reason = True, 'crash_floor'
       return
+    if (self._outside_opening(data.xpos[self._vehicle_body_id])
+        or self._outside_opening(payload_pos)):
+      progress.failure_reason = 'bypassed_passage'
+      return
 
     airborne = self._log.last('payload_airborne')
     if airborne and contacts['payload_vehicle']:
       progress.lifted = True
+    if (progress.lifted and not progress.through_passage
+        and not contacts['payload_vehicle']
+        and self._left_the_cage(physics, airborne, contacts)):
+      progress.failure_reason = 'payload_dropped'
+      return
     inside_x = corridor.entrance_x_m <= payload_pos[0] <= corridor.exit_x_m
     if progress.lifted and inside_x and airborne:
       progress.in_passage = True
@@ -435,12 +487,31 @@ class Transport(composer.Task):
         progress.exited = True
         progress.success_time_s = time_s
 
+  def _outside_opening(self, point):
+    """Whether `point` is within the barrier's x-range but not its opening.
+
+    Sampled every control step: a crossing that skipped the whole x-range
+    between two samples (faster than 20 m/s through the shortest barrier)
+    would not be seen here, but then the payload is never `in_passage`
+    either, so it cannot count as a passage.
+    """
+    x_lo, x_hi, y_lo, y_hi, top = self._opening
+    return (x_lo <= point[0] <= x_hi
+            and not (y_lo <= point[1] <= y_hi and point[2] <= top))
+
+  def _left_the_cage(self, physics, airborne, contacts):
+    """Whether a payload out of contact with the vehicle is down or falling."""
+    if contacts['payload_floor'] or not airborne:
+      return True
+    vehicle_vz = physics.data.ptr.cvel[self._vehicle_body_id, 5]
+    return self._payload_velocity(physics)[2] < vehicle_vz - DROP_SPEED_M_S
+
   # -- dm_env ---------------------------------------------------------------
 
   def get_reward(self, physics):
     """Stage reached plus progress toward the next one, scaled to [0, 1]."""
     progress = self._progress
-    if progress.crashed:
+    if progress.failed:
       return 0.0
     stage, n_stages = progress.stage, len(progress.flags)
     if stage == n_stages:
@@ -463,10 +534,10 @@ class Transport(composer.Task):
     return 0.9 * min(1.0, apart / EXIT_DISTANCE_M)
 
   def should_terminate_episode(self, physics):
-    return self._progress.crashed or self._progress.exited
+    return self._progress.failed or self._progress.exited
 
   def get_discount(self, physics):
-    return 0.0 if self._progress.crashed else 1.0
+    return 0.0 if self._progress.failed else 1.0
 
   # -- Ground truth for the metrics ----------------------------------------
 
