@@ -374,9 +374,11 @@ class Transport(composer.Task):
     After the legacy step (mj_step2, then mj_step1) `data.contact` lists this
     state's contacts but `efc_force` still holds the forces solved for the
     previous state's, so the two do not match. Solving the constraints for
-    this state makes them agree. The next mj_step2 repeats this very solve
-    from the same warm start and overwrites every field it writes, so the
-    trajectory stays bit for bit the same.
+    this state makes them agree. The next mj_step2 recomputes every field
+    this solve writes (with the new controls), warm-started from
+    `qacc_warmstart`, which it leaves alone, so the trajectory stays bit for
+    bit the same (tests/test_judging.py). Only while the payload touches the
+    vehicle: once a control step, not every physics step.
     """
     model, data = physics.model.ptr, physics.data.ptr
     mujoco.mj_fwdActuation(model, data)

@@ -30,11 +30,14 @@ def _weight_n(env):
 
 
 def _action(env, morph_rad):
-  """Thrust for vehicle and payload together, so the carry does not sag
-  within a step (the vehicle's velocity is reset each step; the payload's
-  is not, and a sag would turn into slip in the cage)."""
-  payload_weight_n = env.task.payload.mass_kg * -env.physics.model.opt.gravity[2]
-  return np.array([(_weight_n(env) + payload_weight_n) / 4] * 4 + [morph_rad])
+  """Hover thrust for vehicle and payload together.
+
+  The vehicle's velocity is reset every step and the payload's is not, so a
+  carry that sagged within a step would turn the sag into slip in the cage.
+  """
+  gravity = -env.physics.model.opt.gravity[2]
+  weight_n = _weight_n(env) + env.task.payload.mass_kg * gravity
+  return np.array([weight_n / 4] * 4 + [morph_rad])
 
 
 def _set_motion(env, position, velocity):
