@@ -32,8 +32,8 @@ EXIT_DISTANCE_M = 0.6  # Vehicle this far (horizontally) from the dropped payloa
 EXIT_MAX_TILT_RAD = np.deg2rad(20.0)
 EXIT_MIN_ALTITUDE_M = 0.3
 EXIT_MAX_SPEED_M_S = 1.0
-# A payload out of the cage falling this much faster than the vehicle has
-# left it (m/s): a quarter of a metre of free fall, well beyond a rattle.
+# A payload out of contact falling this much faster than the vehicle has
+# left the cage (m/s): 0.1 s of free fall, far more than a rattle in it.
 DROP_SPEED_M_S = 1.0
 VEHICLE_START_XY_M = (0.0, 0.0)
 _DIVERGENCE_WARNINGS = np.array([int(mujoco.mjtWarning.mjWARN_BADQACC),
