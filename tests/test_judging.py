@@ -110,8 +110,11 @@ def _disable_collisions(env, geoms):
 
 @pytest.fixture
 def env():
-  """A fresh paper_box environment: some tests change its model."""
-  environment = morph_tasks.load('paper_box', seed=0)
+  """A fresh paper_box environment: some tests change its model.
+
+  Ideal conditions: the pose sensor is the truth, which the RMS test needs.
+  """
+  environment = morph_tasks.load('paper_box', seed=0, conditions='ideal')
   yield environment
   environment.close()
 
@@ -237,7 +240,7 @@ def test_grip_force_solve_leaves_the_trajectory_unchanged():
   """The extra constraint solve for the grip force changes no state bit."""
 
   def trajectory(solve_grip):
-    environment = morph_tasks.load('paper_box', seed=0)
+    environment = morph_tasks.load('paper_box', seed=0, conditions='ideal')
     if not solve_grip:
       environment.task._grip_force_n = lambda physics, contact_pairs: 0.0
     _grasp_and_lift(environment)
