@@ -8,14 +8,14 @@ import os
 import subprocess
 import sys
 
-from morph_tasks import bench
+from morph_tasks.apps import bench
 from morph_tasks import transport
 
 
 def test_bench_writes_its_report(tmp_path):
   output = tmp_path / 'bench.json'
   completed = subprocess.run(
-      [sys.executable, '-m', 'morph_tasks.bench', '--repetitions=1',
+      [sys.executable, '-m', 'morph_tasks.apps.bench', '--repetitions=1',
        '--env_control_steps=20', '--mission_max_s=0.5',
        f'--output={output}'],
       capture_output=True, text=True, timeout=600, check=False,

@@ -5,6 +5,7 @@ spawned workers can import it); a few fly real, short missions. Run as a
 script, this file is the kill-and-resume test's sweep process.
 """
 
+import importlib.util
 import json
 import os
 import signal
@@ -16,8 +17,10 @@ import numpy as np
 import pytest
 
 from morph_tasks import registry
-from morph_tasks import sweep
-from morph_tasks import sweep_stats
+from morph_tasks.apps import results_file
+from morph_tasks.apps import sweep
+from morph_tasks.apps import sweep_stats
+from morph_tasks.apps import sweep_trials
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 SHAPES = ('box', 'cylinder', 'sphere')
@@ -25,11 +28,8 @@ SLOW_TRIAL_S = 0.3
 KILL_TRIALS = 12
 WAIT_FOR_ROWS_S = 120.0
 
-try:
-  import ray  # pylint: disable=unused-import
-  HAVE_RAY = True
-except ImportError:
-  HAVE_RAY = False
+# Not imported here: the sweep imports Ray itself, when a sweep needs it.
+HAVE_RAY = importlib.util.find_spec('ray') is not None
 needs_ray = pytest.mark.skipif(
     not HAVE_RAY, reason="Ray is not installed (pip install 'ray>=2.9')")
 
@@ -80,7 +80,7 @@ def slow_trial(task, seed, overrides):
 
 def crashing_trial(task, seed, overrides):
   """Kills its worker process at trial 2 of base seed 0 (or always)."""
-  if seed == sweep.trial_seed(0, 2) or overrides.get('payload_mass') == 0.25:
+  if seed == sweep_trials.trial_seed(0, 2) or overrides.get('payload_mass') == 0.25:
     os._exit(3)  # pylint: disable=protected-access
   return fast_trial(task, seed + 1, overrides)
 
@@ -95,7 +95,7 @@ def _keys(path):
 
 
 def _without_wall_time(rows):
-  return {sweep.row_key(r): {k: v for k, v in r.items() if k != 'wall_time_s'}
+  return {sweep_trials.row_key(r): {k: v for k, v in r.items() if k != 'wall_time_s'}
           for r in rows}
 
 
@@ -177,55 +177,41 @@ class TestStats:
 class TestSpecs:
 
   def test_trial_seeds_are_stable_and_distinct(self):
-    seeds = [sweep.trial_seed(7, i) for i in range(200)]
-    assert seeds == [sweep.trial_seed(7, i) for i in range(200)]
+    seeds = [sweep_trials.trial_seed(7, i) for i in range(200)]
+    assert seeds == [sweep_trials.trial_seed(7, i) for i in range(200)]
     assert len(set(seeds)) == 200
-    assert seeds[:5] != [sweep.trial_seed(8, i) for i in range(5)]
+    assert seeds[:5] != [sweep_trials.trial_seed(8, i) for i in range(5)]
 
   def test_ranges_draw_from_the_seed_within_bounds(self):
-    specs = sweep.make_specs(('random_box',), 50, 3,
+    specs = sweep_trials.make_specs(('random_box',), 50, 3,
                              dict(payload_mass=0.3),
                              dict(corridor_width=(0.62, 0.9)))
     widths = [s['overrides']['corridor_width'] for s in specs]
     assert all(0.62 <= w <= 0.9 for w in widths)
     assert len(set(widths)) == 50
     assert {s['overrides']['payload_mass'] for s in specs} == {0.3}
-    again = sweep.make_specs(('random_box',), 50, 3, dict(payload_mass=0.3),
+    again = sweep_trials.make_specs(('random_box',), 50, 3, dict(payload_mass=0.3),
                              dict(corridor_width=(0.62, 0.9),
                                   payload_size=(0.15, 0.2)))
     # Adding a range leaves the others' draws alone.
     assert [s['overrides']['corridor_width'] for s in again] == widths
 
   def test_pair_ranges(self):
-    specs = sweep.make_specs(('random_any',), 5, 0, {},
+    specs = sweep_trials.make_specs(('random_any',), 5, 0, {},
                              dict(drop_xy=((4.8, -0.3), (5.3, 0.3))))
     for spec in specs:
       x, y = spec['overrides']['drop_xy']
       assert 4.8 <= x <= 5.3 and -0.3 <= y <= 0.3
 
   def test_parse_flags(self):
-    assert sweep.parse_ranges(['corridor_width=0.6:0.9']) == {
+    assert sweep_trials.parse_ranges(['corridor_width=0.6:0.9']) == {
         'corridor_width': (0.6, 0.9)}
-    assert sweep.parse_ranges(['drop_xy=4.8,-0.3:5.3,0.3']) == {
+    assert sweep_trials.parse_ranges(['drop_xy=4.8,-0.3:5.3,0.3']) == {
         'drop_xy': ((4.8, -0.3), (5.3, 0.3))}
     assert registry.parse_overrides(['pickup_xy=2,0.1']) == {
         'pickup_xy': (2.0, 0.1)}
     with pytest.raises(ValueError, match='LOW:HIGH'):
-      sweep.parse_ranges(['corridor_width=0.6'])
-
-
-  def test_progress_line(self):
-    now = [100.0]
-    before = [dict(metrics=dict(success=True))] * 2
-    progress = sweep.Progress(10, before, clock=lambda: now[0])
-    assert progress.line() == ('2/10 trials done (2 before), success 2/2 '
-                               '(100 %)')
-    now[0] += 60.0
-    for success in (True, False, False, True):
-      progress.add(dict(metrics=dict(success=success)))
-    assert progress.line(running=2) == (
-        '6/10 trials done (2 before), success 4/6 (67 %), 2 running, '
-        '4.0 trials/min, ~1m00s left')
+      sweep_trials.parse_ranges(['corridor_width=0.6'])
 
 
 # -- Bad input -----------------------------------------------------------------
@@ -273,7 +259,7 @@ class TestBadInput:
   def test_command_line_usage_error(self, tmp_path):
     output = tmp_path / 'out.jsonl'
     done = subprocess.run(
-        [sys.executable, '-m', 'morph_tasks.sweep', '--trials=0',
+        [sys.executable, '-m', 'morph_tasks.apps.sweep', '--trials=0',
          f'--output={output}'], capture_output=True, text=True, timeout=120,
         check=False)
     assert done.returncode != 0
@@ -302,13 +288,13 @@ class TestSweep:
                        ranges=ranges, trial_fn=fast_trial)
     first = _lines(output)
     assert len(first) == len(rows) == 6
-    seeds = {sweep.trial_seed(11, i) for i in range(6)}
+    seeds = {sweep_trials.trial_seed(11, i) for i in range(6)}
     assert {r['seed'] for r in map(json.loads, first)} == seeds
     row = json.loads(first[0])
     assert set(row) == {'task', 'seed', 'trial', 'base_seed', 'overrides',
                         'ranges', 'world', 'metrics', 'error', 'traceback',
                         'wall_time_s'}
-    assert set(row['metrics']) == set(sweep.METRIC_KEYS)
+    assert set(row['metrics']) == set(sweep_trials.METRIC_KEYS)
     assert row['ranges'] == {'corridor_width': [0.62, 0.9]}
 
     # Errors are rows too, and the sweep goes on.
@@ -341,6 +327,18 @@ class TestSweep:
     for factor in ('corridor_width', 'payload_size', 'payload_mass'):
       assert os.path.getsize(f'{stem}_success_vs_{factor}.png') > 0
 
+  def test_progress_bar_counts_trials_and_successes(self, tmp_path, capsys):
+    output = str(tmp_path / 'sweep.jsonl')
+    sweep.sweep('random_box', 2, output, workers=1, trial_fn=slow_trial,
+                summary=False)
+    capsys.readouterr()
+    rows = sweep.sweep('random_box', 4, output, workers=1,
+                       trial_fn=slow_trial, summary=False)
+    bar = capsys.readouterr().err.split('\r')[-1]
+    successes = sum(r['metrics']['success'] for r in rows)
+    assert '4/4' in bar
+    assert f'success {successes}/4' in bar
+
   def test_torn_last_line_is_dropped_on_resume(self, tmp_path):
     output = str(tmp_path / 'sweep.jsonl')
     sweep.sweep('random_box', 3, output, workers=1, trial_fn=slow_trial,
@@ -348,7 +346,7 @@ class TestSweep:
     good = _lines(output)
     with open(output, 'ab') as f:
       f.write(good[-1][:40])  # A kill in the middle of a write.
-    rows, bad, torn = sweep.read_rows(output)
+    rows, bad, torn = results_file.read_rows(output)
     assert (len(rows), bad, torn) == (3, [], good[-1][:40])
     sweep.sweep('random_box', 4, output, workers=1, trial_fn=slow_trial,
                 summary=False)
@@ -375,7 +373,7 @@ class TestSweep:
     with open(output, 'ab') as f:
       f.write(b'{"task": "rand')  # Ignored, and left alone: read only.
     done = subprocess.run(
-        [sys.executable, '-m', 'morph_tasks.sweep', f'--summarize={output}'],
+        [sys.executable, '-m', 'morph_tasks.apps.sweep', f'--summarize={output}'],
         capture_output=True, text=True, timeout=120, check=False)
     assert done.returncode == 0, done.stderr
     assert '4 trials.' in done.stdout
@@ -408,7 +406,7 @@ class TestSweep:
     subprocess.run(command, check=True, timeout=WAIT_FOR_ROWS_S,
                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     keys = _keys(output)
-    expected = {('random_any', sweep.trial_seed(0, i))
+    expected = {('random_any', sweep_trials.trial_seed(0, i))
                 for i in range(KILL_TRIALS)}
     assert sorted(keys) == sorted(expected)  # Every trial, exactly once.
     assert _lines(output)[:len(before)] == before
@@ -418,9 +416,9 @@ class TestSweep:
     rows = sweep.sweep('random_box', 5, output, workers=2,
                        trial_fn=crashing_trial, summary=False)
     assert sorted(_keys(output)) == sorted(
-        ('random_box', sweep.trial_seed(0, i)) for i in range(5))
+        ('random_box', sweep_trials.trial_seed(0, i)) for i in range(5))
     (dead,) = [r for r in rows if r['error']]
-    assert dead['seed'] == sweep.trial_seed(0, 2)
+    assert dead['seed'] == sweep_trials.trial_seed(0, 2)
     assert dead['error'] == 'worker process died'
     assert dead['metrics']['failure_reason'] == 'error'
 
@@ -457,7 +455,7 @@ def real_rows(tmp_path_factory):
   flown by the command line as a user would: its rows and its stdout."""
   output = str(tmp_path_factory.mktemp('real') / 'real.jsonl')
   done = subprocess.run(
-      [sys.executable, '-m', 'morph_tasks.sweep', '--task=random_box',
+      [sys.executable, '-m', 'morph_tasks.apps.sweep', '--task=random_box',
        '--trials=1', '--seed=2', '--workers=1', '--backend=process',
        '--override=corridor_width=0.45', f'--output={output}'],
       capture_output=True, text=True, timeout=300, check=False)
@@ -472,7 +470,7 @@ class TestRealTrials:
   def test_real_trial_row(self, real_rows):
     (row,) = real_rows
     assert row['error'] is None, row['traceback']
-    assert set(row['metrics']) >= set(sweep.METRIC_KEYS)
+    assert set(row['metrics']) >= set(sweep_trials.METRIC_KEYS)
     assert row['world']['corridor_width_m'] == pytest.approx(0.45)
     assert row['metrics']['success'] is False
     registry.layout_for('random_box', **row['overrides'])  # Reproducible.

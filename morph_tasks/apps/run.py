@@ -20,20 +20,30 @@ from absl import logging
 
 from entities import rendering as _rendering  # pylint: disable=unused-import
 
-from morph_tasks import figures
 from morph_tasks import registry
 from morph_tasks import runner
+from morph_tasks.apps import figures
+from morph_tasks.apps import files
 
-_TASK = flags.DEFINE_string('task', 'paper', 'A task name or a tag.')
-_SEED = flags.DEFINE_integer('seed', 0, 'Seed of each episode.')
-_OUTPUT_DIR = flags.DEFINE_string('output_dir', 'runs/latest',
-                                  'Where to write results.')
-_VIDEO = flags.DEFINE_bool('video', False, 'Also write an MP4 per episode.')
-_VIEWER = flags.DEFINE_bool('viewer', False,
-                            "Fly in dm_control's interactive viewer instead.")
-_OVERRIDE = flags.DEFINE_multi_string(
-    'override', [], 'World override NAME=VALUE, e.g. corridor_width=0.7 or '
-    'pickup_xy=2.1,0.1; repeatable.')
+FLAGS = flags.FLAGS
+
+
+def define_flags():
+  """The command line's flags.
+
+  Defined when the app starts, not on import, so that importing this module
+  (tests, notebooks, the other apps) clashes with no other app's flags.
+  """
+  flags.DEFINE_string('task', 'paper', 'A task name or a tag.')
+  flags.DEFINE_integer('seed', 0, 'Seed of each episode.')
+  flags.DEFINE_string('output_dir', 'runs/latest', 'Where to write results.')
+  flags.DEFINE_bool('video', False, 'Also write an MP4 per episode.')
+  flags.DEFINE_bool('viewer', False,
+                    "Fly in dm_control's interactive viewer instead.")
+  flags.DEFINE_multi_string(
+      'override', [], 'World override NAME=VALUE, e.g. corridor_width=0.7 or '
+      'pickup_xy=2.1,0.1; repeatable.')
+
 
 VIDEO_FPS = 25
 VIDEO_SIZE = (360, 480)
@@ -87,9 +97,8 @@ def fly(task_name, seed, overrides, output_dir, video=False):
 
 def write_episode(result, episode_dir):
   payload = dict(metrics=result.metrics, world=result.world)
-  figures.atomic_write(
-      os.path.join(episode_dir, 'metrics.json'),
-      lambda p: _write_text(p, json.dumps(payload, indent=2) + '\n'))
+  files.write_text(os.path.join(episode_dir, 'metrics.json'),
+                   json.dumps(payload, indent=2) + '\n')
 
   def write_trace(path):
     with open(path, 'w', newline='') as f:
@@ -97,42 +106,36 @@ def write_episode(result, episode_dir):
       out.writerow(runner.TRACE_COLUMNS)
       out.writerows(result.trace_rows())
 
-  figures.atomic_write(os.path.join(episode_dir, 'trace.csv'), write_trace)
+  files.atomic_write(os.path.join(episode_dir, 'trace.csv'), write_trace)
   figures.plot_results_grid({result.world['payload_shape']: result},
                             os.path.join(episode_dir, 'results.png'))
-
-
-def _write_text(path, text):
-  with open(path, 'w') as f:
-    f.write(text)
 
 
 def main(argv):
   if len(argv) > 1:
     raise app.UsageError(f'unexpected arguments: {argv[1:]}')
-  names = registry.names_for(_TASK.value)
-  overrides = registry.parse_overrides(_OVERRIDE.value)
+  names = registry.names_for(FLAGS.task)
+  overrides = registry.parse_overrides(FLAGS.override)
   for name in names:  # Validate everything before flying anything.
     registry.layout_for(name, **overrides)
-  if _VIEWER.value:
-    view(names[0], _SEED.value, overrides)
+  if FLAGS.viewer:
+    view(names[0], FLAGS.seed, overrides)
     return
   results = {}
   for name in names:
-    results[name] = fly(name, _SEED.value, overrides, _OUTPUT_DIR.value,
-                        video=_VIDEO.value)
+    results[name] = fly(name, FLAGS.seed, overrides, FLAGS.output_dir,
+                        video=FLAGS.video)
   if len(results) > 1:
     by_label = {r.world['payload_shape'] if len(
         {x.world['payload_shape'] for x in results.values()}) == len(results)
                 else name: r for name, r in results.items()}
-    figures.atomic_write(
-        os.path.join(_OUTPUT_DIR.value, 'table.md'),
-        lambda p: _write_text(p, figures.results_table_markdown(by_label)))
-    figures.plot_results_grid(by_label, os.path.join(_OUTPUT_DIR.value,
+    files.write_text(os.path.join(FLAGS.output_dir, 'table.md'),
+                     figures.results_table_markdown(by_label))
+    figures.plot_results_grid(by_label, os.path.join(FLAGS.output_dir,
                                                      'results_grid.png'))
-    figures.plot_stage_grid(by_label, os.path.join(_OUTPUT_DIR.value,
+    figures.plot_stage_grid(by_label, os.path.join(FLAGS.output_dir,
                                                    'stage_grid.png'))
-  logging.info('wrote %s', os.path.abspath(_OUTPUT_DIR.value))
+  logging.info('wrote %s', os.path.abspath(FLAGS.output_dir))
 
 
 def view(task_name, seed, overrides):
@@ -147,6 +150,7 @@ def view(task_name, seed, overrides):
 
 
 def run_main():
+  define_flags()
   app.run(main)
 
 

@@ -7,8 +7,10 @@ reads its JSON Lines file, hands the rows in, and writes what comes out.
 import collections
 import math
 
-# Two-sided 95 %: the standard normal quantile at 0.975.
-Z_95 = 1.959963984540054
+import numpy as np
+from scipy import stats
+
+CONFIDENCE = 0.95
 
 # The metrics whose spread the summary reports (over successful trials: a
 # drop error or a footprint reduction means little for a mission that never
@@ -24,7 +26,7 @@ FACTORS = {
 MAX_BINS = 8
 
 
-def wilson_interval(successes, trials, z=Z_95):
+def wilson_interval(successes, trials, confidence=CONFIDENCE):
   """Wilson score interval (low, high) for `successes` out of `trials`.
 
   Unlike the normal approximation it stays inside [0, 1] and is not empty at
@@ -33,33 +35,22 @@ def wilson_interval(successes, trials, z=Z_95):
   if trials < 0 or successes < 0 or successes > trials:
     raise ValueError(f'need 0 <= successes <= trials, got {successes} of '
                      f'{trials}')
-  if trials == 0:
+  if trials == 0:  # binomtest needs a trial; nothing is known yet.
     return 0.0, 1.0
-  p = successes / trials
-  z2_n = z * z / trials
-  centre = (p + z2_n / 2) / (1 + z2_n)
-  half = z / (1 + z2_n) * math.sqrt(p * (1 - p) / trials
-                                    + z2_n / (4 * trials))
-  # Exact at the ends: rounding must not lift 0/n off 0 or n/n below 1.
-  low = 0.0 if successes == 0 else max(0.0, centre - half)
-  high = 1.0 if successes == trials else min(1.0, centre + half)
-  return low, high
+  interval = stats.binomtest(successes, trials).proportion_ci(
+      confidence_level=confidence, method='wilson')
+  return float(interval.low), float(interval.high)
 
 
 def percentile(values, q):
-  """The q-th percentile (0-100) with linear interpolation, as numpy's default.
+  """The q-th percentile (0-100), linearly interpolated (numpy's default).
 
   Missing values (None, NaN) are ignored; with none left, None.
   """
   if not 0 <= q <= 100:
     raise ValueError(f'percentile q={q!r} must be in [0, 100]')
-  data = sorted(v for v in values if _is_number(v))
-  if not data:
-    return None
-  rank = q / 100 * (len(data) - 1)
-  below = math.floor(rank)
-  above = min(below + 1, len(data) - 1)
-  return data[below] + (data[above] - data[below]) * (rank - below)
+  data = [v for v in values if _is_number(v)]
+  return float(np.percentile(data, q)) if data else None
 
 
 def success_rate(successes, trials):

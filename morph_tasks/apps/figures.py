@@ -4,14 +4,14 @@ Each function takes finished `EpisodeResult`s (or their traces) and writes
 one file; nothing here touches the simulator.
 """
 
-import os
-import tempfile
-
 import matplotlib
 
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # pylint: disable=g-import-not-at-top
 import numpy as np
+
+from morph_tasks.apps import files
+from morph_tasks.apps import sweep_stats
 
 # Paper, Table II: the numbers to beat, per payload.
 PAPER_TABLE_II = {
@@ -51,26 +51,6 @@ TABLE_ROWS = (
     ('grasp_force_n', 'grasp force at lift-off (N)'),
     ('grasp_force_margin_n', 'grasp force margin (N)'),
 )
-
-
-def atomic_write(path, write):
-  """Calls write(temp_path), then renames: no half-written file is left."""
-  directory = os.path.dirname(os.path.abspath(path))
-  os.makedirs(directory, exist_ok=True)
-  suffix = os.path.splitext(path)[1]
-  handle, temp = tempfile.mkstemp(dir=directory, suffix=suffix, prefix='.tmp')
-  os.close(handle)
-  try:
-    write(temp)
-    # mkstemp makes the file private; give it the mode a plain open() would.
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(temp, 0o666 & ~umask)
-    os.replace(temp, path)
-  except BaseException:
-    if os.path.exists(temp):
-      os.remove(temp)
-    raise
 
 
 def _format(value):
@@ -163,7 +143,7 @@ def plot_results_grid(results_by_shape, path):
     ax.set_ylabel('z (m)')
     ax.legend(fontsize=7)
   fig.tight_layout()
-  atomic_write(path, lambda p: fig.savefig(p, dpi=90))
+  files.atomic_write(path, lambda p: fig.savefig(p, dpi=90))
   plt.close(fig)
 
 
@@ -186,5 +166,30 @@ def plot_stage_grid(results_by_shape, path):
         ax.imshow(frames[phase])
       ax.set_title(f'{shape}: {label}', fontsize=9)
   fig.tight_layout()
-  atomic_write(path, lambda p: fig.savefig(p, dpi=90))
+  files.atomic_write(path, lambda p: fig.savefig(p, dpi=90))
+  plt.close(fig)
+
+
+def plot_success_vs(factor, bins, path):
+  """A sweep's binned success rate against one factor, 95 % Wilson bars."""
+  used = [b for b in bins if b['trials']]
+  centres = [(b['low'] + b['high']) / 2 for b in used]
+  rates = [b['rate'] for b in used]
+  errors = [[max(0.0, b['rate'] - b['ci95_low']) for b in used],
+            [max(0.0, b['ci95_high'] - b['rate']) for b in used]]
+  fig, ax = plt.subplots(figsize=(5.5, 3.8))
+  widths = [b['high'] - b['low'] for b in used]
+  if any(widths):
+    ax.bar(centres, rates, width=[0.9 * w for w in widths], color='C0',
+           alpha=0.35)
+  ax.errorbar(centres, rates, yerr=errors, fmt='o', color='C0', capsize=4)
+  for x, b in zip(centres, used):
+    ax.annotate(f'n={b["trials"]}', (x, 1.06), ha='center', fontsize=7)
+  ax.set_ylim(-0.05, 1.15)
+  ax.set_xlabel(sweep_stats.FACTORS[factor])
+  ax.set_ylabel('success rate (95 % Wilson)')
+  ax.set_title(f'success against {factor.replace("_", " ")} '
+               f'({sum(b["trials"] for b in used)} trials)')
+  fig.tight_layout()
+  files.atomic_write(path, lambda p: fig.savefig(p, dpi=90))
   plt.close(fig)
