@@ -12,11 +12,11 @@ the paper's Table II, results_grid.png and stage_grid.png.
 import csv
 import json
 import os
-import time
 
 from absl import app
 from absl import flags
 from absl import logging
+import tqdm
 
 from entities import rendering as _rendering  # pylint: disable=unused-import
 
@@ -24,6 +24,7 @@ from morph_tasks import registry
 from morph_tasks import runner
 from morph_tasks.apps import figures
 from morph_tasks.apps import files
+from morph_tasks.apps import video as video_lib
 
 FLAGS = flags.FLAGS
 
@@ -48,7 +49,6 @@ def define_flags():
 VIDEO_FPS = 25
 VIDEO_SIZE = (360, 480)
 FIGURE_CAMERA = 'quadcopter/chase'
-PROGRESS_EVERY_S = 5.0
 
 
 def fly(task_name, seed, overrides, output_dir, video=False):
@@ -58,30 +58,36 @@ def fly(task_name, seed, overrides, output_dir, video=False):
   agent = ScriptedAgent.for_env(env)
   episode_dir = os.path.join(output_dir, task_name)
   os.makedirs(episode_dir, exist_ok=True)
-  writer, video_path = None, os.path.join(episode_dir, 'video.mp4')
+  writer, camera = None, None
+  video_path = os.path.join(episode_dir, 'video.mp4')
   frame_every = max(1, round(1.0 / (VIDEO_FPS * env.control_timestep())))
-  next_report = [PROGRESS_EVERY_S]
-  started = time.time()
+  bar = tqdm.tqdm(total=env.task.time_limit_s, desc=task_name,
+                  unit='sim s', dynamic_ncols=True,
+                  bar_format='{l_bar}{bar}| {n:.1f}/{total:.0f} sim s '
+                  '[{elapsed}<{remaining}] {postfix}')
+  shown = dict(time_s=0.0, phase=None)
 
   def on_step(timestep, agent):
-    nonlocal writer
+    nonlocal writer, camera
     time_s = float(timestep.observation['mission_time'][0])
-    if time_s >= next_report[0]:
-      logging.info('%s: t=%4.1f s, phase %s, %.1fx real time', task_name,
-                   time_s, agent.phase, time_s / (time.time() - started))
-      next_report[0] += PROGRESS_EVERY_S
+    bar.update(time_s - shown['time_s'])
+    shown['time_s'] = time_s
+    if agent.phase != shown['phase']:
+      shown['phase'] = agent.phase
+      bar.set_postfix_str(f'phase {agent.phase}', refresh=False)
     if video and round(time_s / env.control_timestep()) % frame_every == 0:
       if writer is None:
         import imageio  # pylint: disable=g-import-not-at-top
         writer = imageio.get_writer(video_path + '.part.mp4', fps=VIDEO_FPS,
                                     macro_block_size=8)
-      writer.append_data(env.physics.render(*VIDEO_SIZE,
-                                            camera_id=FIGURE_CAMERA))
+        camera = video_lib.MissionVideo(env, *VIDEO_SIZE)
+      writer.append_data(camera.frame(agent.phase))
 
   try:
     result = runner.run_episode(env, agent, on_step=on_step,
                                 stage_frame_camera=FIGURE_CAMERA)
   finally:
+    bar.close()
     if writer is not None:
       writer.close()
   if writer is not None:
