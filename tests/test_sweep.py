@@ -9,6 +9,7 @@ import importlib.util
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -83,6 +84,20 @@ def crashing_trial(task, seed, overrides):
   if seed == sweep_trials.trial_seed(0, 2) or overrides.get('payload_mass') == 0.25:
     os._exit(3)  # pylint: disable=protected-access
   return fast_trial(task, seed + 1, overrides)
+
+
+# A Ray head on loopback for the cluster test: prints its address, stays up
+# until its standard input closes.
+RAY_HEAD = """
+import os, sys
+os.environ['RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER'] = '0'
+import ray
+ray.init(num_cpus=2, include_dashboard=False, runtime_env=dict(
+    env_vars=dict(PYTHONPATH=os.environ['PYTHONPATH'])))
+print(ray.get_runtime_context().gcs_address, flush=True)
+sys.stdin.read()
+ray.shutdown()
+"""
 
 
 def _lines(path):
@@ -254,6 +269,18 @@ class TestBadInput:
       sweep.sweep('random_any', 2, output, backend='ray',
                   ray_address='127.0.0.1:1', ray_timeout_s=2.0,
                   trial_fn=fast_trial)
+    assert os.listdir(tmp_path) == []
+
+  @needs_ray
+  def test_a_listener_that_is_not_ray(self, tmp_path):
+    output = str(tmp_path / 'out.jsonl')
+    with socket.create_server(('127.0.0.1', 0)) as server:
+      address = '127.0.0.1:%d' % server.getsockname()[1]
+      with pytest.raises(ValueError, match=f"--ray_address='{address}': no "
+                         r'Ray cluster answered within 3 s'):
+        sweep.sweep('random_any', 2, output, backend='ray',
+                    ray_address=address, ray_timeout_s=3.0,
+                    trial_fn=fast_trial)
     assert os.listdir(tmp_path) == []
 
   def test_command_line_usage_error(self, tmp_path):
@@ -440,6 +467,30 @@ class TestSweep:
                          **args)
     assert len(by_ray) == 6
     assert _without_wall_time(by_ray) == _without_wall_time(by_process)
+
+  @needs_ray
+  def test_ray_cluster_by_address(self, tmp_path):
+    """A sweep joins a running cluster (a head on loopback, in another
+    process) with --ray_address, and leaves it running."""
+    head = subprocess.Popen(
+        [sys.executable, '-c', RAY_HEAD], stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE, text=True,
+        env=dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path)))
+    try:
+      address = head.stdout.readline().strip()
+      assert address.startswith('127.0.0.1:'), address
+      args = dict(task='random_any', trials=4, seed=3, workers=2,
+                  trial_fn=fast_trial, summary=False)
+      by_cluster = sweep.sweep(output=str(tmp_path / 'cluster.jsonl'),
+                               backend='ray', ray_address=address,
+                               ray_timeout_s=60.0, **args)
+      assert head.poll() is None  # The cluster is the user's: still up.
+      by_process = sweep.sweep(output=str(tmp_path / 'process.jsonl'),
+                               backend='process', **args)
+      assert _without_wall_time(by_cluster) == _without_wall_time(by_process)
+    finally:
+      head.stdin.close()  # The head shuts its runtime down and exits.
+      head.wait(timeout=60)
 
 
 # -- Real missions -------------------------------------------------------------

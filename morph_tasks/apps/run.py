@@ -61,10 +61,11 @@ def fly(task_name, seed, overrides, output_dir, video=False):
   writer, camera = None, None
   video_path = os.path.join(episode_dir, 'video.mp4')
   frame_every = max(1, round(1.0 / (VIDEO_FPS * env.control_timestep())))
+  # Simulated seconds out of the time limit (a mission may end before it).
   bar = tqdm.tqdm(total=env.task.time_limit_s, desc=task_name,
-                  unit='sim s', dynamic_ncols=True,
+                  dynamic_ncols=True, mininterval=1.0,
                   bar_format='{l_bar}{bar}| {n:.1f}/{total:.0f} sim s '
-                  '[{elapsed}<{remaining}] {postfix}')
+                  '[{elapsed}<{remaining}{postfix}]')
   shown = dict(time_s=0.0, phase=None)
 
   def on_step(timestep, agent):

@@ -12,6 +12,7 @@ import multiprocessing
 import os
 import re
 import socket
+import subprocess
 import sys
 
 from absl import logging
@@ -26,9 +27,10 @@ MAX_WORKER_FAILURES = 3
 # A Ray task whose worker died is flown once more (its node may have been
 # lost) before it is recorded as an error.
 RAY_MAX_RETRIES = 1
-# Read by Ray when it is first imported: with it off, a local runtime binds
-# to loopback only instead of the machine's address.
+# Read by Ray when it is first imported: with it off, Ray keeps to
+# loopback instead of swapping in the machine's address.
 RAY_CLUSTER_ENV = 'RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER'
+LOOPBACK_HOSTS = ('127.0.0.1', 'localhost', '::1')
 
 
 def make_backend(backend, workers, ray_address=None, ray_timeout_s=20.0):
@@ -145,9 +147,16 @@ class RayBackend:
   def local(self):
     return self.address in (None, 'local')
 
+  @property
+  def loopback(self):
+    """A local runtime, or a cluster joined at a loopback address (one
+    started on this machine with `--node-ip-address=127.0.0.1`)."""
+    return self.local or (self.address != 'auto' and _host_port(
+        self.address)[0] in LOOPBACK_HOSTS)
+
   def start(self):
     """Starts or joins Ray; ValueError if Ray is missing or unreachable."""
-    if self.local and 'ray' not in sys.modules:
+    if self.loopback and 'ray' not in sys.modules:
       os.environ.setdefault(RAY_CLUSTER_ENV, '0')
     try:
       import ray  # pylint: disable=g-import-not-at-top
@@ -164,7 +173,7 @@ class RayBackend:
                     runtime_env=dict(env_vars=dict(
                         PYTHONPATH=os.pathsep.join(p for p in sys.path if p))))
     else:
-      check_reachable(self.address, self.timeout_s)
+      check_reachable(self.address, self.timeout_s, loopback=self.loopback)
       kwargs = dict(address=self.address)
     try:
       ray.init(include_dashboard=False, log_to_driver=False, **kwargs)
@@ -229,19 +238,32 @@ def _host_port(address):
   return host.strip('[]'), int(port)
 
 
-def check_reachable(address, timeout_s):
-  """Fails fast, naming the address, unless something listens there.
+def check_reachable(address, timeout_s, loopback=False):
+  """Fails fast, naming the address, unless a Ray cluster answers there.
 
-  `ray.init` would wait out Ray's own, long, connection retries; a plain
-  TCP connect answers within `timeout_s`. ('auto' finds a cluster started
-  on this machine, and fails fast by itself when there is none.)
+  `ray.init` waits out Ray's own, long, connection retries (minutes, where
+  something else listens), and must run in the main thread. So: a plain
+  TCP connect first, then `ray.init` in a child process that is given
+  `timeout_s` to join and is ended after it.
   """
-  if address == 'auto':
-    return
-  host, port = _host_port(address)
+  if address != 'auto':
+    host, port = _host_port(address)
+    try:
+      socket.create_connection((host, port), timeout=timeout_s).close()
+    except OSError as e:
+      raise ValueError(f'--ray_address={address!r}: no Ray cluster reachable '
+                       f'there ({e}); start one with `ray start --head` or '
+                       'leave the flag out for a local runtime') from None
+  probe = ('import sys, ray; ray.init(address=sys.argv[1], '
+           'include_dashboard=False, log_to_driver=False); ray.shutdown()')
   try:
-    socket.create_connection((host, port), timeout=timeout_s).close()
-  except OSError as e:
-    raise ValueError(f'--ray_address={address!r}: no Ray cluster reachable '
-                     f'there ({e}); start one with `ray start --head` or '
-                     'leave the flag out for a local runtime') from None
+    done = subprocess.run(
+        [sys.executable, '-c', probe, address], capture_output=True,
+        text=True, timeout=timeout_s, check=False,
+        env=dict(os.environ, **({RAY_CLUSTER_ENV: '0'} if loopback else {})))
+  except subprocess.TimeoutExpired:
+    raise ValueError(f'--ray_address={address!r}: no Ray cluster answered '
+                     f'within {timeout_s:g} s (--ray_timeout_s)') from None
+  if done.returncode != 0:
+    raise ValueError(f'--ray_address={address!r}: could not join a Ray '
+                     f'cluster there: {_last_line(done.stderr)}')
