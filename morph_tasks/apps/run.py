@@ -4,9 +4,10 @@
     morph-run --task=random_box --seed=4 --video
     morph-run --task=paper_box --override=corridor_width=0.7
 
-For each episode: <output_dir>/<task>/metrics.json, trace.csv, results.png
-(and video.mp4 with --video). For several tasks (a tag) also table.md beside
-the paper's Table II, results_grid.png and stage_grid.png.
+(or `python -m morph_tasks.apps.run` with the same flags). For each episode:
+<output_dir>/<task>/metrics.json, trace.csv, results.png (and video.mp4 with
+--video: see `video.MissionVideo`). For several tasks (a tag) also table.md
+beside the paper's Table II, results_grid.png and stage_grid.png.
 """
 
 import csv
