@@ -397,6 +397,17 @@ def parse_value(name, text):
   return parts[0]
 
 
+def parse_changes(items):
+  """['wind_mean_speed_m_s=3', ...] (command-line text) -> {field: value}."""
+  changes = {}
+  for item in items:
+    name, sep, text = item.partition('=')
+    if not sep or not name:
+      raise ValueError(f'condition {item!r} must look like FIELD=VALUE')
+    changes[name] = parse_value(name, text)
+  return changes
+
+
 def describe(name):
   """'unit; allowed ...; source' of one field, for tables and errors."""
   _check_field_names({name: None})

@@ -50,7 +50,7 @@ needs_agent = pytest.mark.skipif(
 # -- Injected trials (module level: workers import them) -----------------------
 
 
-def fast_trial(task, seed, overrides):
+def fast_trial(task, seed, overrides, conditions):
   """Deterministic fake mission: metrics from the seed and the overrides."""
   rng = np.random.RandomState(seed % 2**32)
   shape = task.split('_')[1] if task != 'random_any' else SHAPES[seed % 3]
@@ -74,16 +74,16 @@ def fast_trial(task, seed, overrides):
   return metrics, world
 
 
-def slow_trial(task, seed, overrides):
+def slow_trial(task, seed, overrides, conditions):
   time.sleep(SLOW_TRIAL_S)
-  return fast_trial(task, seed + 1, overrides)  # Never the injected error.
+  return fast_trial(task, seed + 1, overrides, conditions)  # Never the injected error.
 
 
-def crashing_trial(task, seed, overrides):
+def crashing_trial(task, seed, overrides, conditions):
   """Kills its worker process at trial 2 of base seed 0 (or always)."""
   if seed == sweep_trials.trial_seed(0, 2) or overrides.get('payload_mass') == 0.25:
     os._exit(3)  # pylint: disable=protected-access
-  return fast_trial(task, seed + 1, overrides)
+  return fast_trial(task, seed + 1, overrides, conditions)
 
 
 # A Ray head on loopback for the cluster test: prints its address, stays up
@@ -228,6 +228,33 @@ class TestSpecs:
     with pytest.raises(ValueError, match='LOW:HIGH'):
       sweep_trials.parse_ranges(['corridor_width=0.6'])
 
+  def test_parse_conditions(self):
+    conditions, ranges = sweep_trials.parse_conditions(
+        'realistic', ['wind_mean_speed_m_s=3', 'rotor_time_constant_s=0.03:0.05'],
+        ['position_noise_m=0:0.05'])
+    assert conditions == dict(base='realistic', wind_mean_speed_m_s=3.0,
+                              rotor_time_constant_s=(0.03, 0.05))
+    assert ranges == dict(position_noise_m=(0.0, 0.05))
+    with pytest.raises(ValueError, match='FIELD=VALUE'):
+      sweep_trials.parse_conditions('ideal', ['wind'], [])
+    with pytest.raises(ValueError, match='low is above high'):
+      sweep_trials.parse_conditions('ideal', [], ['position_noise_m=0.2:0.1'])
+    with pytest.raises(ValueError, match='both as a condition'):
+      sweep_trials.parse_conditions('ideal', ['position_noise_m=0.1'],
+                                    ['position_noise_m=0:0.2'])
+
+  def test_condition_ranges_draw_per_trial_into_every_spec(self):
+    specs = sweep_trials.make_specs(
+        ['random_box'], 20, 0, {}, {}, dict(base='realistic'),
+        dict(position_noise_m=(0.0, 0.05), max_distractors=(0, 3)))
+    noises = [s['conditions']['position_noise_m'] for s in specs]
+    assert all(0.0 <= n <= 0.05 for n in noises)
+    assert len(set(noises)) == len(specs)
+    assert {s['conditions']['max_distractors'] for s in specs} <= {0, 1, 2, 3}
+    assert all(s['conditions']['base'] == 'realistic' for s in specs)
+    assert specs[0]['condition_ranges'] == dict(
+        position_noise_m=[0.0, 0.05], max_distractors=[0, 3])
+
 
 # -- Bad input -----------------------------------------------------------------
 
@@ -251,6 +278,11 @@ class TestBadInput:
       (dict(overrides=dict(payload_mass=9.0)), 'payload_mass=9.0 is out of'),
       (dict(backend='slurm'), "backend 'slurm' is not one of"),
       (dict(ray_address='127.0.0.1:1'), '--ray_address needs --backend=ray'),
+      (dict(conditions=dict(base='sunny')), "unknown conditions preset 'sunny'"),
+      (dict(conditions=dict(base='realistic', windy=1.0)),
+       r'unknown conditions field\(s\) windy'),
+      (dict(condition_ranges=dict(position_noise_m=(0.0, 0.9))),
+       r'position_noise_m=0.9 is not allowed: a number in \[0, 0.5\] m'),
   ])
   def test_raises_before_any_work(self, tmp_path, kwargs, message):
     output = str(tmp_path / 'out.jsonl')
@@ -319,8 +351,9 @@ class TestSweep:
     assert {r['seed'] for r in map(json.loads, first)} == seeds
     row = json.loads(first[0])
     assert set(row) == {'task', 'seed', 'trial', 'base_seed', 'overrides',
-                        'ranges', 'world', 'metrics', 'error', 'traceback',
-                        'wall_time_s'}
+                        'ranges', 'conditions', 'condition_ranges', 'world',
+                        'metrics', 'error', 'traceback', 'wall_time_s'}
+    assert row['conditions'] == {'base': 'ideal'}
     assert set(row['metrics']) == set(sweep_trials.METRIC_KEYS)
     assert row['ranges'] == {'corridor_width': [0.62, 0.9]}
 

@@ -3,6 +3,7 @@
     morph-run --task=paper --output_dir=runs/paper          # the paper's three
     morph-run --task=random_box --seed=4 --video
     morph-run --task=paper_box --override=corridor_width=0.7
+    morph-run --task=paper --conditions=realistic
 
 (or `python -m morph_tasks.apps.run` with the same flags). For each episode:
 <output_dir>/<task>/metrics.json, trace.csv, results.png (and video.mp4 with
@@ -21,6 +22,7 @@ import tqdm
 
 from entities import rendering as _rendering  # pylint: disable=unused-import
 
+from morph_tasks import conditions as conditions_lib
 from morph_tasks import registry
 from morph_tasks import runner
 from morph_tasks.apps import figures
@@ -45,6 +47,11 @@ def define_flags():
   flags.DEFINE_multi_string(
       'override', [], 'World override NAME=VALUE, e.g. corridor_width=0.7 or '
       'pickup_xy=2.1,0.1; repeatable.')
+  flags.DEFINE_enum('conditions', 'ideal', list(conditions_lib.CONDITIONS),
+                    'Conditions preset (morph_tasks.CONDITIONS).')
+  flags.DEFINE_multi_string(
+      'condition', [], 'Change one field of the preset, FIELD=VALUE (a range '
+      'field also LOW:HIGH), e.g. wind_mean_speed_m_s=3; repeatable.')
 
 
 VIDEO_FPS = 25
@@ -52,10 +59,12 @@ VIDEO_SIZE = (360, 480)
 FIGURE_CAMERA = 'quadcopter/chase'
 
 
-def fly(task_name, seed, overrides, output_dir, video=False):
+def fly(task_name, seed, overrides, output_dir, video=False,
+        conditions='ideal'):
   """One episode of `task_name`; writes its files, returns the result."""
   from agents import ScriptedAgent  # pylint: disable=g-import-not-at-top
-  env = registry.load(task_name, seed=seed, **overrides)
+  env = registry.load(task_name, seed=seed, conditions=conditions,
+                      **overrides)
   agent = ScriptedAgent.for_env(env)
   episode_dir = os.path.join(output_dir, task_name)
   os.makedirs(episode_dir, exist_ok=True)
@@ -94,7 +103,7 @@ def fly(task_name, seed, overrides, output_dir, video=False):
       writer.close()
   if writer is not None:
     os.replace(video_path + '.part.mp4', video_path)
-  write_episode(result, episode_dir)
+  write_episode(result, episode_dir, env.task.conditions)
   m = result.metrics
   logging.info('%s: success=%s (%s), %.1f s, rms %.3f m, drop error %.3f m',
                task_name, m['success'], m['failure_reason'],
@@ -103,8 +112,10 @@ def fly(task_name, seed, overrides, output_dir, video=False):
   return result
 
 
-def write_episode(result, episode_dir):
-  payload = dict(metrics=result.metrics, world=result.world)
+def write_episode(result, episode_dir, conditions):
+  """metrics.json (with the world and the conditions), trace.csv, results.png."""
+  payload = dict(metrics=result.metrics, world=result.world,
+                 conditions=conditions.as_dict())
   files.write_text(os.path.join(episode_dir, 'metrics.json'),
                    json.dumps(payload, indent=2) + '\n')
 
@@ -122,17 +133,25 @@ def write_episode(result, episode_dir):
 def main(argv):
   if len(argv) > 1:
     raise app.UsageError(f'unexpected arguments: {argv[1:]}')
-  names = registry.names_for(FLAGS.task)
-  overrides = registry.parse_overrides(FLAGS.override)
-  for name in names:  # Validate everything before flying anything.
-    registry.layout_for(name, **overrides)
+  try:  # Validate everything before flying anything.
+    names = registry.names_for(FLAGS.task)
+    overrides = registry.parse_overrides(FLAGS.override)
+    for name in names:
+      registry.layout_for(name, **overrides)
+    conditions = conditions_lib.resolve(dict(
+        base=FLAGS.conditions,
+        **conditions_lib.parse_changes(FLAGS.condition)))
+  except ValueError as e:
+    raise app.UsageError(str(e)) from e
   if FLAGS.viewer:
-    view(names[0], FLAGS.seed, overrides)
+    view(names[0], FLAGS.seed, overrides, conditions)
     return
+  logging.info('conditions: %s%s', FLAGS.conditions,
+               ''.join(f', {item}' for item in FLAGS.condition))
   results = {}
   for name in names:
     results[name] = fly(name, FLAGS.seed, overrides, FLAGS.output_dir,
-                        video=FLAGS.video)
+                        video=FLAGS.video, conditions=conditions)
   if len(results) > 1:
     by_label = {r.world['payload_shape'] if len(
         {x.world['payload_shape'] for x in results.values()}) == len(results)
@@ -146,13 +165,14 @@ def main(argv):
   logging.info('wrote %s', os.path.abspath(FLAGS.output_dir))
 
 
-def view(task_name, seed, overrides):
+def view(task_name, seed, overrides, conditions):
   """dm_control's interactive viewer, flown by the scripted agent."""
   if not os.environ.get('DISPLAY') and os.environ.get('MUJOCO_GL') != 'glfw':
     raise app.UsageError('--viewer needs a display (DISPLAY is not set)')
   from dm_control import viewer  # pylint: disable=g-import-not-at-top
   from agents import ScriptedAgent  # pylint: disable=g-import-not-at-top
-  env = registry.load(task_name, seed=seed, **overrides)
+  env = registry.load(task_name, seed=seed, conditions=conditions,
+                      **overrides)
   agent = ScriptedAgent.for_env(env)
   viewer.launch(env, policy=agent.step)
 

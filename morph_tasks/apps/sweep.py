@@ -4,6 +4,8 @@
         --output=runs/any.jsonl
     morph-sweep --task=random_box --trials=40 --range=corridor_width=0.62:0.9
     morph-sweep --task=paper --trials=5 --override=payload_mass=0.4
+    morph-sweep --task=random_any --trials=100 --conditions=realistic \
+        --condition_range=wind_mean_speed_m_s=0:4
     morph-sweep --task=random_any --trials=200 --backend=ray \
         --ray_address=HEAD:6379
     morph-sweep --summarize=runs/any.jsonl
@@ -12,10 +14,14 @@
 
 Trial i of a task flies with the seed `trial_seed(--seed, i)` (recorded in
 its row) and, for each `--range=NAME=LOW:HIGH`, a value drawn uniformly from
-that seed; `--override=NAME=VALUE` fixes a parameter for every trial. With a
+that seed; `--override=NAME=VALUE` fixes a parameter for every trial.
+`--conditions=PRESET` picks the conditions (morph_tasks.CONDITIONS),
+`--condition=FIELD=VALUE` changes one of its fields and
+`--condition_range=FIELD=LOW:HIGH` draws one per trial from its seed; the
+applied conditions are in every row. With a
 tag for `--task`, every task of the tag gets `--trials` trials. One row is
 reproduced alone by `morph-run --task=TASK --seed=SEED` with the row's
-overrides.
+overrides and conditions.
 
 The output is JSON Lines, one object per finished trial, appended and
 fsync'd by this (the parent) process as trials finish:
@@ -23,6 +29,8 @@ fsync'd by this (the parent) process as trials finish:
     {"task", "seed", "trial", "base_seed",
      "overrides": {name: value, ...}   (applied: fixed and drawn),
      "ranges": {name: [low, high], ...},
+     "conditions": {"base": preset, field: value, ...}  (applied),
+     "condition_ranges": {field: [low, high], ...},
      "world": {...}    (the drawn world parameters; null if the trial raised),
      "metrics": {...}  (every key of SPEC.md section 7),
      "error": null | "Type: message", "traceback": null | "...",
@@ -50,6 +58,7 @@ from absl import flags
 from absl import logging
 import tqdm
 
+from morph_tasks import conditions as conditions_lib
 from morph_tasks import registry
 from morph_tasks.apps import files
 from morph_tasks.apps import results_file
@@ -91,6 +100,15 @@ def define_flags():
       'range', [], 'Swept world override NAME=LOW:HIGH, uniform per trial '
       'from its seed, e.g. corridor_width=0.62:0.9 or '
       'drop_xy=4.8,-0.3:5.3,0.3; repeatable.')
+  flags.DEFINE_enum('conditions', 'ideal', list(conditions_lib.CONDITIONS),
+                    'Conditions preset of every trial.')
+  flags.DEFINE_multi_string(
+      'condition', [], 'Change one field of the preset, FIELD=VALUE (a range '
+      'field also LOW:HIGH, drawn per episode), e.g. wind_mean_speed_m_s=3; '
+      'repeatable.')
+  flags.DEFINE_multi_string(
+      'condition_range', [], 'Swept conditions field FIELD=LOW:HIGH, uniform '
+      'per trial from its seed, e.g. position_noise_m=0:0.05; repeatable.')
   flags.DEFINE_string(
       'summarize', None, 'Only summarize this results file (no trials).')
 
@@ -100,7 +118,8 @@ def define_flags():
 
 def sweep(task, trials, output, seed=0, workers=None, backend='process',
           ray_address=None, ray_timeout_s=20.0, overrides=None, ranges=None,
-          trial_fn=None, summary=True):
+          conditions=None, condition_ranges=None, trial_fn=None,
+          summary=True):
   """Runs (or resumes) a sweep and returns every row in `output`.
 
   Args:
@@ -115,8 +134,12 @@ def sweep(task, trials, output, seed=0, workers=None, backend='process',
     ray_timeout_s: how long to wait for a Ray cluster to answer.
     overrides: fixed world overrides {name: value}.
     ranges: swept overrides {name: (low, high)}, uniform per trial.
-    trial_fn: `(task, seed, overrides) -> (metrics, world)`, picklable (a
-      module-level function); None flies the scripted agent.
+    conditions: the conditions of every trial, {'base': preset, field:
+      value, ...} (None: ideal).
+    condition_ranges: swept conditions fields {field: (low, high)}, uniform
+      per trial.
+    trial_fn: `(task, seed, overrides, conditions) -> (metrics, world)`,
+      picklable (a module-level function); None flies the scripted agent.
     summary: also write the summary files next to `output`.
 
   Raises:
@@ -126,7 +149,8 @@ def sweep(task, trials, output, seed=0, workers=None, backend='process',
   run = Sweep.prepare(task, trials, output, seed=seed, workers=workers,
                       backend=backend, ray_address=ray_address,
                       ray_timeout_s=ray_timeout_s, overrides=overrides,
-                      ranges=ranges, trial_fn=trial_fn)
+                      ranges=ranges, conditions=conditions,
+                      condition_ranges=condition_ranges, trial_fn=trial_fn)
   rows = run.run()
   if summary:
     write_summary(output, rows)
@@ -149,7 +173,8 @@ class Sweep:
   @classmethod
   def prepare(cls, task, trials, output, seed=0, workers=None,
               backend='process', ray_address=None, ray_timeout_s=20.0,
-              overrides=None, ranges=None, trial_fn=None):
+              overrides=None, ranges=None, conditions=None,
+              condition_ranges=None, trial_fn=None):
     """Checks everything, starts the backend, locks the file: a `Sweep`."""
     overrides, ranges = dict(overrides or {}), dict(ranges or {})
     names = registry.names_for(task)
@@ -162,9 +187,15 @@ class Sweep:
     if not output:
       raise ValueError('--output must name a file')
     sweep_trials.check_ranges(names, overrides, ranges)
+    conditions = dict(conditions or {'base': 'ideal'})
+    condition_ranges = dict(condition_ranges or {})
+    for end in (0, 1):  # The fixed fields and both ends of each range.
+      conditions_lib.resolve(dict(
+          conditions, **{n: e[end] for n, e in condition_ranges.items()}))
     if trial_fn is None:
       _check_agent_imports()
-    specs = sweep_trials.make_specs(names, trials, seed, overrides, ranges)
+    specs = sweep_trials.make_specs(names, trials, seed, overrides, ranges,
+                                    conditions, condition_ranges)
     before = (results_file.read_rows(output)[0] if os.path.exists(output)
               else [])
     _check_same_config(output, before, specs[0])
@@ -240,7 +271,13 @@ def _config(row):
   ranges = row.get('ranges') or {}
   fixed = {k: v for k, v in (row.get('overrides') or {}).items()
            if k not in ranges}
-  return json.dumps(dict(overrides=fixed, ranges=ranges), sort_keys=True)
+  condition_ranges = row.get('condition_ranges') or {}
+  conditions = {k: v for k, v in (row.get('conditions')
+                                  or {'base': 'ideal'}).items()
+                if k not in condition_ranges}
+  return json.dumps(dict(overrides=fixed, ranges=ranges,
+                         conditions=conditions,
+                         condition_ranges=condition_ranges), sort_keys=True)
 
 
 def _check_same_config(path, rows, spec):
@@ -309,7 +346,11 @@ def main(argv):
           workers=FLAGS.workers, backend=FLAGS.backend,
           ray_address=FLAGS.ray_address, ray_timeout_s=FLAGS.ray_timeout_s,
           overrides=registry.parse_overrides(FLAGS.override),
-          ranges=sweep_trials.parse_ranges(FLAGS.range))
+          ranges=sweep_trials.parse_ranges(FLAGS.range),
+          **dict(zip(('conditions', 'condition_ranges'),
+                     sweep_trials.parse_conditions(
+                         FLAGS.conditions, FLAGS.condition,
+                         FLAGS.condition_range))))
   except ValueError as e:
     raise app.UsageError(str(e)) from e
   path = FLAGS.summarize or FLAGS.output

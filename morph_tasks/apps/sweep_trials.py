@@ -1,7 +1,7 @@
 """A sweep's trials: their seeds, drawn overrides, specs and rows.
 
 A spec is a plain dict that names one trial (task, seed, trial, base_seed,
-overrides, ranges); its row is the spec with what the trial gave (world,
+overrides, ranges, conditions, condition_ranges); its row is the spec with what the trial gave (world,
 metrics, error, traceback, wall_time_s). Workers run `execute_trial`, so
 this module imports what a trial needs and nothing of the sweep's plumbing.
 """
@@ -17,6 +17,7 @@ from entities import rendering as _rendering  # pylint: disable=unused-import
 
 import numpy as np
 
+from morph_tasks import conditions as conditions_lib
 from morph_tasks import metrics as metrics_lib
 from morph_tasks import registry
 
@@ -53,6 +54,40 @@ def parse_ranges(items):
     ranges[name] = (registry.parse_number_or_pair(low, f'range {item!r}'),
                     registry.parse_number_or_pair(high, f'range {item!r}'))
   return ranges
+
+
+def parse_conditions(preset, items, range_items):
+  """--conditions, --condition=F=V and --condition_range=F=LOW:HIGH, checked.
+
+  Returns:
+    (conditions, condition_ranges): the fixed conditions as a dict
+    {'base': preset, field: value, ...} and {field: (low, high)}.
+
+  Raises:
+    ValueError: an unknown field, a value that is no number, a field given
+      twice, a range with low above high (the message names it).
+  """
+  conditions = dict(base=preset, **conditions_lib.parse_changes(items))
+  condition_ranges = {}
+  for item in range_items:
+    name, sep, text = item.partition('=')
+    low, colon, high = text.partition(':')
+    if not sep or not name or not colon:
+      raise ValueError(f'condition range {item!r} must look like '
+                       'FIELD=LOW:HIGH')
+    if name in conditions:
+      raise ValueError(f'{name!r} is given both as a condition and a '
+                       'condition range')
+    ends = tuple(conditions_lib.parse_value(name, end) for end in (low, high))
+    if any(isinstance(end, (bool, tuple)) for end in ends):
+      raise ValueError(f'condition range {item!r}: each end must be one '
+                       f'number ({conditions_lib.describe(name)})')
+    if ends[0] > ends[1]:
+      raise ValueError(f'condition range {item!r}: low is above high '
+                       f'({conditions_lib.describe(name)})')
+    condition_ranges[name] = ends
+  # The values against their allowed ranges: `Sweep.prepare` checks them.
+  return conditions, condition_ranges
 
 
 def plain(value):
@@ -96,14 +131,22 @@ def check_ranges(names, overrides, ranges):
     registry.layout_for(task, **overrides)
 
 
-def make_specs(names, trials, base_seed, overrides, ranges):
+def make_specs(names, trials, base_seed, overrides, ranges,
+               conditions=None, condition_ranges=None):
   """The trials of a sweep, interleaved across tasks, each validated."""
+  conditions = dict(conditions or {'base': 'ideal'})
+  condition_ranges = dict(condition_ranges or {})
   specs = []
   for trial in range(trials):
     seed = trial_seed(base_seed, trial)
     applied = dict(overrides)
     for name, (low, high) in sorted(ranges.items()):
       applied[name] = draw_range(seed, name, low, high)
+    applied_conditions = dict(conditions)
+    for name, (low, high) in sorted(condition_ranges.items()):
+      value = draw_range(seed, f'condition {name}', low, high)
+      applied_conditions[name] = (round(value) if isinstance(low, int)
+                                  else value)
     for task in names:
       try:
         registry.layout_for(task, **applied)
@@ -112,7 +155,9 @@ def make_specs(names, trials, base_seed, overrides, ranges):
                          f'{applied}): {e}') from None
       specs.append(dict(task=task, seed=seed, trial=trial,
                         base_seed=base_seed, overrides=plain(applied),
-                        ranges=plain(ranges)))
+                        ranges=plain(ranges),
+                        conditions=plain(applied_conditions),
+                        condition_ranges=plain(condition_ranges)))
   return specs
 
 
@@ -124,12 +169,12 @@ def row_key(row):
 # -- Running one trial (in a worker) ------------------------------------------
 
 
-def fly_trial(task, seed, overrides):
+def fly_trial(task, seed, overrides, conditions):
   """One mission with the scripted agent: (metrics, world)."""
   # pylint: disable=g-import-not-at-top
   from agents import ScriptedAgent
   from morph_tasks import runner
-  env = registry.load(task, seed=seed, **overrides)
+  env = registry.load(task, seed=seed, conditions=conditions, **overrides)
   try:
     result = runner.run_episode(env, ScriptedAgent.for_env(env))
   finally:
@@ -144,15 +189,18 @@ def error_metrics():
 
 
 def execute_trial(spec, trial_fn=None):
-  """Runs `trial_fn(task, seed, overrides) -> (metrics, world)`: one row.
+  """Runs `trial_fn(task, seed, overrides, conditions) -> (metrics, world)`.
+
+  Returns one row.
 
   An exception in the trial becomes an error row, never lost.
   """
   started = time.perf_counter()
   error = trace = None
   try:
-    metrics, world = (trial_fn or fly_trial)(spec['task'], spec['seed'],
-                                             spec['overrides'])
+    metrics, world = (trial_fn or fly_trial)(
+        spec['task'], spec['seed'], spec['overrides'],
+        spec.get('conditions') or {'base': 'ideal'})
     full = dict.fromkeys(METRIC_KEYS)
     full.update(metrics)
     metrics = full
