@@ -106,6 +106,7 @@ class Transport(composer.Task):
                control_timestep_s=CONTROL_TIMESTEP_S):
     self._conditions = conditions_lib.resolve(conditions)
     self._drawn_conditions = None
+    self._brief_drop_offset_m = (0.0, 0.0)
     self._arena = TransportArena(layout=layout)
     self._vehicle = quadcopter.MorphingQuadcopter()
     self._payload = Payload(shape=self._arena.current.payload_shape)
@@ -202,7 +203,10 @@ class Transport(composer.Task):
 
     The pickup is nominal: where the payload was said to be (the centre of
     the range a procedural world draws it from), not where it lies. The drop
-    zone is a marked waypoint, given as it is.
+    zone's centre is given to within the conditions'
+    `drop_zone_brief_error_m` (an offset drawn uniformly in a disc of that
+    radius; exact under ideal): the marker on the floor shows where it is.
+    The metrics measure against the true centre.
 
     Returns:
       {'pickup_xy_m': (x_o, y_o), 'drop_xy_m': (x_g, y_g)}.
@@ -211,7 +215,8 @@ class Transport(composer.Task):
     return dict(
         pickup_xy_m=(nominal_value(layout.pickup_x_m),
                      nominal_value(layout.pickup_y_m)),
-        drop_xy_m=(world.drop_x_m, world.drop_y_m))
+        drop_xy_m=(world.drop_x_m + self._brief_drop_offset_m[0],
+                   world.drop_y_m + self._brief_drop_offset_m[1]))
 
   @property
   def progress(self):
@@ -228,6 +233,9 @@ class Transport(composer.Task):
     self._arena.regenerate(random_state)
     # After the world, so a seed's world is the same under every preset.
     self._drawn_conditions = self._conditions.draw(random_state)
+    self._brief_drop_offset_m = _uniform_in_disc(
+        self._drawn_conditions.stream('drop_zone_brief'),
+        self._drawn_conditions.drop_zone_brief_error_m)
     self._fit_payload_to_world()
 
   def _fit_payload_to_world(self):
@@ -240,6 +248,7 @@ class Transport(composer.Task):
 
   def initialize_episode(self, physics, random_state):
     self._brief_array = None
+    self._sensors.initialize_episode(self._drawn_conditions)
     world = self._arena.current
     self._vehicle.set_pose(
         physics, position=(*VEHICLE_START_XY_M, self._standing_height_m),
@@ -551,6 +560,15 @@ class Transport(composer.Task):
   def min_wall_clearance_m(self):
     return (None if not np.isfinite(self._min_wall_clearance_m)
             else float(self._min_wall_clearance_m))
+
+
+def _uniform_in_disc(random_state, radius_m):
+  """An (x, y) offset drawn uniformly in a disc; (0, 0) for radius 0."""
+  if radius_m <= 0:
+    return (0.0, 0.0)
+  r = radius_m * math.sqrt(random_state.uniform())
+  angle = random_state.uniform(0.0, 2 * math.pi)
+  return (r * math.cos(angle), r * math.sin(angle))
 
 
 def _pair_set(a_ids, b_ids):
