@@ -14,6 +14,8 @@ from dm_control import composer
 from dm_control.composer import variation
 from dm_control.composer.variation import distributions
 
+from arenas.scenery import KeepClear
+from arenas.scenery import Scenery
 from entities.corridor import BARRIER_HEIGHT_M
 from entities.corridor import Corridor
 from entities.payloads import DEFAULT_MASS_KG
@@ -34,6 +36,17 @@ HIDDEN_GEOM_GROUP = 3
 DROP_ZONE_RADIUS_M = 0.3
 FLOOR_RGBA = (0.55, 0.55, 0.55, 1.0)
 DROP_ZONE_RGBA = (0.1, 0.7, 0.2, 1.0)
+# The drop zone as a marker to be seen: a white ring from this radius out to
+# the zone's edge around a black centre disc, the same in every scene.
+DROP_MARKER_INNER_RADIUS_M = 0.22
+DROP_MARKER_RING_RGBA = (1.0, 1.0, 1.0, 1.0)
+DROP_MARKER_CENTRE_RGBA = (0.02, 0.02, 0.02, 1.0)
+# Distractors keep off the barrier and its approaches (m before the
+# entrance, after the exit), the start and the drop zone (m beyond what
+# the brief's error leaves uncertain).
+DISTRACTOR_BARRIER_MARGIN_M = (0.7, 0.5)
+DISTRACTOR_DROP_MARGIN_M = 0.2
+DISTRACTOR_WALL_MARGIN_M = 0.1
 SIDE_WALL_RGBA = (0.75, 0.75, 0.72, 1.0)
 
 
@@ -132,7 +145,19 @@ def random_layout(shape):
 class TransportArena(composer.Arena):
   """A closed hall cut in two by a barrier with one corridor through it."""
 
-  def _build(self, layout=PAPER_LAYOUT, name='transport_arena'):
+  def _build(self, layout=PAPER_LAYOUT, scene_variety=False,
+             max_distractors=0, ring_marker=False, name='transport_arena'):
+    """The hall; the scene options leave the plain paper world by default.
+
+    Args:
+      layout: a `WorldLayout`.
+      scene_variety: vary the look per episode (`Scenery`: textures,
+        colours, lights).
+      max_distractors: slots for up to this many distractor objects.
+      ring_marker: mark the drop zone as a white ring around a black disc
+        instead of the plain green disc.
+      name: the MJCF model's name.
+    """
     super()._build(name=name)
     self._layout = layout
     root = self._mjcf_root
@@ -142,7 +167,7 @@ class TransportArena(composer.Arena):
     # Coarser round shapes: 16 facets are smooth at the cameras' sizes and
     # cut software rendering time by a fifth.
     root.visual.quality.numslices = 16
-    root.worldbody.add('light', name='sun', directional=True,
+    self._light = root.worldbody.add('light', name='sun', directional=True,
                        pos=(2.5, 0, 6), dir=(0.2, 0.1, -1),
                        diffuse=(0.5, 0.5, 0.5), castshadow=True)
     x_lo, x_hi = ARENA_X_RANGE_M
@@ -155,6 +180,7 @@ class TransportArena(composer.Arena):
         size=(half_length, ARENA_HALF_WIDTH_M, 1.0), pos=(centre_x, 0, 0),
         rgba=FLOOR_RGBA)
     wall_half_height = ARENA_WALL_HEIGHT_M / 2
+    self._side_walls = []
     for name_, pos, size in (
         ('wall_north', (centre_x, ARENA_HALF_WIDTH_M + 0.05, wall_half_height),
          (half_length, 0.05, wall_half_height)),
@@ -164,8 +190,9 @@ class TransportArena(composer.Arena):
          (0.05, ARENA_HALF_WIDTH_M, wall_half_height)),
         ('wall_east', (x_hi + 0.05, 0, wall_half_height),
          (0.05, ARENA_HALF_WIDTH_M, wall_half_height))):
-      root.worldbody.add('geom', name=name_, type='box', pos=pos, size=size,
-                         rgba=SIDE_WALL_RGBA)
+      self._side_walls.append(root.worldbody.add(
+          'geom', name=name_, type='box', pos=pos, size=size,
+          rgba=SIDE_WALL_RGBA))
     self._ceiling = root.worldbody.add(
         'geom', name='ceiling', type='box',
         pos=(centre_x, 0, ARENA_WALL_HEIGHT_M + CEILING_THICKNESS_M / 2),
@@ -174,8 +201,18 @@ class TransportArena(composer.Arena):
     # A flat marking, not an obstacle: it has no collisions.
     self._drop_zone = root.worldbody.add(
         'geom', name='drop_zone', type='cylinder',
-        size=(DROP_ZONE_RADIUS_M, 0.001), rgba=DROP_ZONE_RGBA,
+        size=(DROP_ZONE_RADIUS_M, 0.001),
+        rgba=DROP_MARKER_RING_RGBA if ring_marker else DROP_ZONE_RGBA,
         contype=0, conaffinity=0)
+    self._drop_zone_centre = None
+    if ring_marker:
+      self._drop_zone_centre = root.worldbody.add(
+          'geom', name='drop_zone_centre', type='cylinder',
+          size=(DROP_MARKER_INNER_RADIUS_M, 0.001),
+          rgba=DROP_MARKER_CENTRE_RGBA, contype=0, conaffinity=0)
+    self._scenery = None
+    if scene_variety or max_distractors:
+      self._scenery = Scenery(root, max_distractors, vary_look=scene_variety)
     # Overview for figures: from above the start, looking down the hall.
     root.worldbody.add('camera', name='overview', pos=(-1.3, -2.7, 3.0),
                        xyaxes=(0.555, -0.832, 0, 0.372, 0.248, 0.895),
@@ -196,6 +233,8 @@ class TransportArena(composer.Arena):
                                 drawn.corridor_length_m, drawn.corridor_x_m,
                                 drawn.corridor_centre_y_m)
     self._drop_zone.pos = (drawn.drop_x_m, drawn.drop_y_m, 0.001)
+    if self._drop_zone_centre is not None:  # Just above the ring.
+      self._drop_zone_centre.pos = (drawn.drop_x_m, drawn.drop_y_m, 0.0015)
     self._current = drawn
 
   @property
@@ -227,3 +266,35 @@ class TransportArena(composer.Arena):
   @property
   def drop_zone_radius_m(self):
     return DROP_ZONE_RADIUS_M
+
+  @property
+  def scenery(self):
+    """The `Scenery` that varies the look per episode, or None (fixed)."""
+    return self._scenery
+
+  def keep_clear(self, start_xy_m, start_radius_m, drop_uncertainty_m):
+    """Where distractors may not lie in the current world (`KeepClear`).
+
+    Clear of the pickup (0.6 m, SPEC), the start, the drop zone with the
+    brief's uncertainty, the barrier and its approaches, and the walls.
+    """
+    world, corridor = self._current, self._corridor
+    before, after = DISTRACTOR_BARRIER_MARGIN_M
+    x_lo, x_hi = ARENA_X_RANGE_M
+    margin = DISTRACTOR_WALL_MARGIN_M
+    return KeepClear(
+        discs=(((world.pickup_x_m, world.pickup_y_m), 0.6),
+               (tuple(start_xy_m), start_radius_m),
+               ((world.drop_x_m, world.drop_y_m),
+                DROP_ZONE_RADIUS_M + drop_uncertainty_m
+                + DISTRACTOR_DROP_MARGIN_M)),
+        band_x_m=(corridor.entrance_x_m - before, corridor.exit_x_m + after),
+        area_x_m=(x_lo + margin, x_hi - margin),
+        area_y_m=(-ARENA_HALF_WIDTH_M + margin, ARENA_HALF_WIDTH_M - margin))
+
+  def apply_scene(self, physics, draw, payload_geom):
+    """Writes a `SceneDraw` onto the compiled model (needs `scenery`)."""
+    self._scenery.apply(physics, draw, floor=self._floor,
+                        side_walls=self._side_walls,
+                        barrier_walls=self._corridor.walls,
+                        payload_geom=payload_geom, light=self._light)

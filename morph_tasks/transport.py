@@ -107,7 +107,14 @@ class Transport(composer.Task):
     self._conditions = conditions_lib.resolve(conditions)
     self._drawn_conditions = None
     self._brief_drop_offset_m = (0.0, 0.0)
-    self._arena = TransportArena(layout=layout)
+    c = self._conditions
+    # The ideal world keeps its one plain scene and green drop zone; a
+    # varied scene or an inexact brief needs the marker that can be seen.
+    self._arena = TransportArena(
+        layout=layout, scene_variety=c.scene_variety,
+        max_distractors=c.max_distractors,
+        ring_marker=c.scene_variety or c.drop_zone_brief_error_m > 0)
+    self._scene = None
     self._vehicle = quadcopter.MorphingQuadcopter()
     self._payload = Payload(shape=self._arena.current.payload_shape)
     # The model built now is then the first episode's, if the world is fixed.
@@ -249,6 +256,7 @@ class Transport(composer.Task):
   def initialize_episode(self, physics, random_state):
     self._brief_array = None
     self._sensors.initialize_episode(self._drawn_conditions)
+    self._initialize_scene(physics)
     world = self._arena.current
     self._vehicle.set_pose(
         physics, position=(*VEHICLE_START_XY_M, self._standing_height_m),
@@ -276,6 +284,23 @@ class Transport(composer.Task):
     self._opening = (corridor.entrance_x_m, corridor.exit_x_m,
                      corridor.centre_y_m - half_width,
                      corridor.centre_y_m + half_width, corridor.height_m)
+
+  def _initialize_scene(self, physics):
+    """Draws this episode's look and clutter onto the compiled model."""
+    scenery = self._arena.scenery
+    if scenery is None:
+      return
+    drawn = self._drawn_conditions
+    keep_clear = self._arena.keep_clear(
+        VEHICLE_START_XY_M, self._calibration.open_reach_m + 0.3,
+        drawn.drop_zone_brief_error_m)
+    self._scene = scenery.draw(drawn.stream('scene'), keep_clear)
+    self._arena.apply_scene(physics, self._scene, self._payload.geom)
+
+  @property
+  def scene(self):
+    """This episode's `SceneDraw` (None: the fixed scene)."""
+    return self._scene
 
   def after_compile(self, physics, random_state):
     self._bind(physics)

@@ -382,3 +382,90 @@ def test_brief_gives_the_drop_zone_within_its_error():
   timestep = env.reset()
   brief, world = timestep.observation['mission_brief'], env.task.world
   assert tuple(brief[2:]) == (world.drop_x_m, world.drop_y_m)
+
+
+# -- Visual variety ------------------------------------------------------------------
+
+
+def _scene_of(env):
+  """Floor colour, payload colour and the distractors' (x, y) in the model."""
+  physics, arena = env.physics, env.task.arena
+  distractors = physics.bind(list(arena.scenery.distractors)).xpos
+  shown = distractors[distractors[:, 2] > 0]
+  return (physics.bind(arena.floor).rgba.copy(),
+          physics.bind(env.task.payload.geom).rgba.copy(), shown.copy())
+
+
+def test_seeds_give_different_scenes_and_a_seed_the_same():
+  scenes, frames = [], []
+  for seed in (0, 0, 1, 2):
+    env = morph_tasks.load('paper_box', seed=seed, conditions='realistic')
+    timestep = env.reset()
+    scenes.append(_scene_of(env))
+    frames.append(timestep.observation[_OBS + 'front_camera'])
+    env.close()
+  (floor_a, payload_a, clutter_a), (floor_b, payload_b, clutter_b) = scenes[:2]
+  assert np.array_equal(floor_a, floor_b)
+  assert np.array_equal(payload_a, payload_b)
+  assert np.array_equal(clutter_a, clutter_b)
+  assert np.array_equal(frames[0], frames[1])
+  for floor, payload, clutter in scenes[2:]:
+    assert not np.array_equal(floor, floor_a)
+    assert not np.array_equal(payload, payload_a)
+    assert clutter.shape != clutter_a.shape or not np.allclose(clutter,
+                                                               clutter_a)
+  assert not np.array_equal(frames[2], frames[0])
+
+
+def test_distractors_lie_clear_of_the_mission():
+  """Over many episodes: on the floor, >= 0.6 m from the pickup, off the
+  barrier's approaches, the start and the drop zone."""
+  env = morph_tasks.load('paper_box', seed=3, conditions='realistic')
+  arena, counts = env.task.arena, []
+  max_distractors = env.task.conditions.max_distractors
+  for _ in range(40):
+    env.reset()
+    world, corridor = env.task.world, arena.corridor
+    _, _, clutter = _scene_of(env)
+    counts.append(len(clutter))
+    for slot, (x, y, z) in enumerate(clutter):
+      radius = arena.scenery.distractor_radius_m(slot)
+      assert np.hypot(x - world.pickup_x_m, y - world.pickup_y_m) - radius \
+          >= 0.6
+      assert np.hypot(x, y) - radius >= env.task.calibration.open_reach_m
+      assert np.hypot(x - world.drop_x_m, y - world.drop_y_m) - radius >= (
+          arena.drop_zone_radius_m
+          + env.task.conditions.drop_zone_brief_error_m)
+      assert not (corridor.entrance_x_m - 0.5 < x + radius
+                  and x - radius < corridor.exit_x_m + 0.5)
+      assert 0 < z < 0.1  # Lying on the floor.
+  assert set(counts) == set(range(max_distractors + 1))
+  env.close()
+
+
+def test_payload_colour_stands_apart_from_the_floor():
+  import colorsys  # pylint: disable=import-outside-toplevel
+  env = morph_tasks.load('paper_box', seed=4, conditions='realistic')
+  hues = []
+  for _ in range(30):
+    env.reset()
+    floor, payload, _ = _scene_of(env)
+    floor_h, _, _ = colorsys.rgb_to_hsv(*floor[:3])
+    payload_h, payload_s, _ = colorsys.rgb_to_hsv(*payload[:3])
+    distance = abs((payload_h - floor_h + 0.5) % 1.0 - 0.5)
+    assert distance >= 0.15 - 1e-6 and payload_s >= 0.6 - 1e-6
+    hues.append(payload_h)
+  # Any hue: the draws spread over the whole circle.
+  assert np.histogram(hues, bins=4, range=(0, 1))[0].min() > 0
+  env.close()
+
+
+def test_ideal_keeps_its_one_plain_scene():
+  env = morph_tasks.load('paper_box', seed=0)
+  env.reset()
+  arena = env.task.arena
+  assert arena.scenery is None
+  assert env.physics.model.nmat == 0
+  assert not [g for g in arena.mjcf_model.find_all('geom')
+              if g.name.startswith(('distractor', 'drop_zone_centre'))]
+  env.close()
