@@ -210,7 +210,7 @@ class TransportArena(composer.Arena):
           'geom', name='drop_zone_centre', type='cylinder',
           size=(DROP_MARKER_INNER_RADIUS_M, 0.001),
           rgba=DROP_MARKER_CENTRE_RGBA, contype=0, conaffinity=0)
-    self._scenery = None
+    self._scenery = self._scene = None
     if scene_variety or max_distractors:
       self._scenery = Scenery(root, max_distractors, vary_look=scene_variety)
     # Overview for figures: from above the start, looking down the hall.
@@ -292,9 +292,23 @@ class TransportArena(composer.Arena):
         area_x_m=(x_lo + margin, x_hi - margin),
         area_y_m=(-ARENA_HALF_WIDTH_M + margin, ARENA_HALF_WIDTH_M - margin))
 
-  def apply_scene(self, physics, draw, payload_geom):
-    """Writes a `SceneDraw` onto the compiled model (needs `scenery`)."""
-    self._scenery.apply(physics, draw, floor=self._floor,
+  def initialize_scene(self, physics, random_state, payload_geom,
+                       **keep_clear):
+    """Draws this episode's look and clutter onto the compiled model.
+
+    Does nothing for a fixed scene (no `scenery`). `keep_clear` are the
+    arguments of `keep_clear`.
+    """
+    if self._scenery is None:
+      return
+    self._scene = self._scenery.draw(random_state,
+                                     self.keep_clear(**keep_clear))
+    self._scenery.apply(physics, self._scene, floor=self._floor,
                         side_walls=self._side_walls,
                         barrier_walls=self._corridor.walls,
                         payload_geom=payload_geom, light=self._light)
+
+  @property
+  def scene(self):
+    """This episode's `SceneDraw`; None for a fixed scene."""
+    return self._scene

@@ -1,4 +1,4 @@
-"""The vehicle's sensors under the task's conditions (SPEC.md section 8).
+"""The vehicle's sensors and the brief under the conditions (SPEC.md 8).
 
 The noise models are the world's (`entities.sensor_models`); this module sets
 them on the vehicle's observables with dm_control's own mechanisms: each
@@ -24,6 +24,20 @@ from entities.sensor_observables import camera_update_interval
 
 CAMERAS = ('down', 'front')
 POSE = ('position', 'orientation', 'linear_velocity', 'angular_velocity')
+
+
+def brief_drop_offset_m(drawn):
+  """The brief's error on the drop zone's centre: uniform in a disc.
+
+  (0, 0) when `drawn.drop_zone_brief_error_m` is 0 (the ideal brief).
+  """
+  radius_m = drawn.drop_zone_brief_error_m
+  if radius_m <= 0:
+    return (0.0, 0.0)
+  random_state = drawn.stream('drop_zone_brief')
+  r = radius_m * np.sqrt(random_state.uniform())
+  angle = random_state.uniform(0.0, 2 * np.pi)
+  return (float(r * np.cos(angle)), float(r * np.sin(angle)))
 
 
 def steps(duration_s, physics_timestep_s):

@@ -5,7 +5,6 @@ vehicle's centre of mass, its tips, the payload and their contacts. The
 agent's beliefs never enter here (SPEC.md section 5).
 """
 
-import dataclasses
 import math
 
 import mujoco
@@ -19,6 +18,8 @@ from entities import quadcopter
 from entities.payloads import Payload
 from morph_tasks import conditions as conditions_lib
 from morph_tasks import sensing
+from morph_tasks.episode import EpisodeLog
+from morph_tasks.episode import Progress
 
 PHYSICS_TIMESTEP_S = 0.004
 CONTROL_TIMESTEP_S = 0.02
@@ -43,41 +44,6 @@ WALL_CLEARANCE_HORIZON_M = 0.6
 # Slack on the bounding-sphere test that skips far geom pairs (m); far above
 # mj_geomDistance's solver tolerance.
 _CLEARANCE_BOUND_MARGIN_M = 1e-4
-
-
-@dataclasses.dataclass
-class Progress:
-  """Ground-truth mission progress.
-
-  Each flag latches once reached, except `at_rest_in_zone`, which holds only
-  while the payload lies still inside the zone. `crashed` is the vehicle's
-  own failure (tilt, floor, physics); `failure_reason` names any failure
-  that ended the mission, the crashes' and the task's judgements alike.
-  """
-  lifted: bool = False
-  in_passage: bool = False
-  through_passage: bool = False
-  released: bool = False
-  at_rest_in_zone: bool = False
-  exited: bool = False
-  crashed: bool = False
-  failure_reason: str = None
-  success_time_s: float = None
-
-  @property
-  def failed(self):
-    return self.failure_reason is not None
-
-  @property
-  def flags(self):
-    return (self.lifted, self.in_passage, self.through_passage,
-            self.released, self.at_rest_in_zone, self.exited)
-
-  @property
-  def stage(self):
-    """Index of the first stage not yet reached (len(flags) when done)."""
-    return next((i for i, flag in enumerate(self.flags) if not flag),
-                len(self.flags))
 
 
 class Transport(composer.Task):
@@ -106,6 +72,7 @@ class Transport(composer.Task):
                control_timestep_s=CONTROL_TIMESTEP_S):
     self._conditions = conditions_lib.resolve(conditions)
     self._drawn_conditions = None
+    self._drawn_for_mjcf = False
     self._brief_drop_offset_m = (0.0, 0.0)
     c = self._conditions
     # The ideal world keeps its one plain scene and green drop zone; a
@@ -114,7 +81,6 @@ class Transport(composer.Task):
         layout=layout, scene_variety=c.scene_variety,
         max_distractors=c.max_distractors,
         ring_marker=c.scene_variety or c.drop_zone_brief_error_m > 0)
-    self._scene = None
     self._vehicle = quadcopter.MorphingQuadcopter()
     self._payload = Payload(shape=self._arena.current.payload_shape)
     # The model built now is then the first episode's, if the world is fixed.
@@ -240,9 +206,7 @@ class Transport(composer.Task):
     self._arena.regenerate(random_state)
     # After the world, so a seed's world is the same under every preset.
     self._drawn_conditions = self._conditions.draw(random_state)
-    self._brief_drop_offset_m = _uniform_in_disc(
-        self._drawn_conditions.stream('drop_zone_brief'),
-        self._drawn_conditions.drop_zone_brief_error_m)
+    self._drawn_for_mjcf = True
     self._fit_payload_to_world()
 
   def _fit_payload_to_world(self):
@@ -254,9 +218,20 @@ class Transport(composer.Task):
         friction=world.payload_friction)
 
   def initialize_episode(self, physics, random_state):
+    # A fixed world is compiled once and skips `initialize_episode_mjcf`
+    # after its first episode: its later episodes draw their conditions here.
+    if not self._drawn_for_mjcf:
+      self._drawn_conditions = self._conditions.draw(random_state)
+    self._drawn_for_mjcf = False
     self._brief_array = None
-    self._sensors.initialize_episode(self._drawn_conditions)
-    self._initialize_scene(physics)
+    drawn = self._drawn_conditions
+    self._sensors.initialize_episode(drawn)
+    self._brief_drop_offset_m = sensing.brief_drop_offset_m(drawn)
+    self._arena.initialize_scene(
+        physics, drawn.stream('scene'), self._payload.geom,
+        start_xy_m=VEHICLE_START_XY_M,
+        start_radius_m=self._calibration.open_reach_m + 0.3,
+        drop_uncertainty_m=drawn.drop_zone_brief_error_m)
     world = self._arena.current
     self._vehicle.set_pose(
         physics, position=(*VEHICLE_START_XY_M, self._standing_height_m),
@@ -274,7 +249,7 @@ class Transport(composer.Task):
     self._payload.set_velocity(physics, velocity=np.zeros(3),
                                angular_velocity=np.zeros(3))
     self._progress = Progress()
-    self._log = _EpisodeLog()
+    self._log = EpisodeLog()
     self._wall_touching = False
     self._wall_contacts = 0
     self._min_wall_clearance_m = np.inf
@@ -284,23 +259,6 @@ class Transport(composer.Task):
     self._opening = (corridor.entrance_x_m, corridor.exit_x_m,
                      corridor.centre_y_m - half_width,
                      corridor.centre_y_m + half_width, corridor.height_m)
-
-  def _initialize_scene(self, physics):
-    """Draws this episode's look and clutter onto the compiled model."""
-    scenery = self._arena.scenery
-    if scenery is None:
-      return
-    drawn = self._drawn_conditions
-    keep_clear = self._arena.keep_clear(
-        VEHICLE_START_XY_M, self._calibration.open_reach_m + 0.3,
-        drawn.drop_zone_brief_error_m)
-    self._scene = scenery.draw(drawn.stream('scene'), keep_clear)
-    self._arena.apply_scene(physics, self._scene, self._payload.geom)
-
-  @property
-  def scene(self):
-    """This episode's `SceneDraw` (None: the fixed scene)."""
-    return self._scene
 
   def after_compile(self, physics, random_state):
     self._bind(physics)
@@ -587,15 +545,6 @@ class Transport(composer.Task):
             else float(self._min_wall_clearance_m))
 
 
-def _uniform_in_disc(random_state, radius_m):
-  """An (x, y) offset drawn uniformly in a disc; (0, 0) for radius 0."""
-  if radius_m <= 0:
-    return (0.0, 0.0)
-  r = radius_m * math.sqrt(random_state.uniform())
-  angle = random_state.uniform(0.0, 2 * math.pi)
-  return (r * math.cos(angle), r * math.sin(angle))
-
-
 def _pair_set(a_ids, b_ids):
   """Every (geom, geom) pair with one in a and the other in b, both orders."""
   pairs = {(int(a), int(b)) for a in a_ids for b in b_ids}
@@ -605,28 +554,3 @@ def _pair_set(a_ids, b_ids):
 def _contact_pairs(physics):
   """The (geom1, geom2) of each active contact, as a list of tuples."""
   return list(map(tuple, physics.data.ptr.contact.geom.tolist()))
-
-
-class _EpisodeLog:
-  """Append-only per-step arrays of ground truth."""
-
-  def __init__(self):
-    self._columns = {}
-
-  def append(self, **values):
-    for key, value in values.items():
-      self._columns.setdefault(key, []).append(value)
-
-  def last(self, key):
-    column = self._columns.get(key)
-    return column[-1] if column else None
-
-  def __len__(self):
-    column = self._columns.get('time_s')
-    return len(column) if column else 0
-
-  def array(self, key):
-    return np.asarray(self._columns.get(key, []))
-
-  def keys(self):
-    return self._columns.keys()
