@@ -7,11 +7,34 @@ random state of its own (the corruptor ignores the one the observation
 updater passes), so each effect draws from its own stream and a seed gives
 the same readings bit for bit. A model keeps its state (turn-on biases, a
 wandering drift) between calls; the updater calls it once per sample.
+
+The small sensors run every control step, where a call into numpy costs
+more than the arithmetic: their noise (and the drift) is computed a block
+of samples at a time (`Block`), so a reading costs one or two operations.
 """
 
 import abc
+import functools
+import statistics
 
 import numpy as np
+
+
+class Block:
+  """Rows of precomputed noise, refilled `size` at a time by `fill(size)`."""
+
+  def __init__(self, fill, size=256):
+    self._fill, self._size = fill, size
+    self._rows, self._next = None, size
+
+  def take(self):
+    """The next row (a view into the block: use it, do not keep it)."""
+    if self._next == self._size:
+      self._rows = self._fill(self._size)
+      self._next = 0
+    row = self._rows[self._next]
+    self._next += 1
+    return row
 
 
 class SensorModel(abc.ABC):
@@ -20,13 +43,13 @@ class SensorModel(abc.ABC):
   def __init__(self, random_state):
     self._random = random_state
 
-  def __call__(self, value, random_state=None):
-    del random_state  # Each model draws from its own stream.
-    return self.corrupt(np.asarray(value))
-
   @abc.abstractmethod
-  def corrupt(self, value):
-    """The reading the sensor reports for the clean `value`."""
+  def __call__(self, value, random_state=None):
+    """The reading the sensor reports for the clean `value`.
+
+    `random_state` is the observation updater's, unused: each model draws
+    from its own stream.
+    """
 
 
 def white_noise_sigma(noise_density, sample_period_s):
@@ -43,12 +66,12 @@ class AdditiveNoise(SensorModel):
 
   def __init__(self, random_state, dim, sigma, bias_sigma=0.0):
     super().__init__(random_state)
-    self._dim, self._sigma = dim, float(sigma)
-    self.bias = bias_sigma * self._random.standard_normal(dim)
+    self.bias = bias_sigma * random_state.standard_normal(dim)
+    self._errors = Block(lambda n: self.bias + float(sigma)
+                         * random_state.standard_normal((n, dim)))
 
-  def corrupt(self, value):
-    return (value + self.bias
-            + self._sigma * self._random.standard_normal(self._dim))
+  def __call__(self, value, random_state=None):
+    return value + self._errors.take()
 
 
 class GaussMarkovBias:
@@ -65,12 +88,23 @@ class GaussMarkovBias:
     self._random, self._dim = random_state, dim
     self._a = float(np.exp(-sample_period_s / time_constant_s))
     self._step_sigma = float(sigma) * np.sqrt(1.0 - self._a ** 2)
-    self.value = float(sigma) * self._random.standard_normal(dim)
+    self.value = float(sigma) * random_state.standard_normal(dim)
+    self._powers = None
 
-  def step(self):
-    self.value = (self._a * self.value
-                  + self._step_sigma * self._random.standard_normal(self._dim))
-    return self.value
+  def steps(self, n):
+    """The next `n` values, (n, dim); `value` is then the last.
+
+    b[k] = a^(k+1) b[-1] + sum_j<=k a^(k-j) kick[j]: the recursion as one
+    product with a lower-triangular matrix of powers of a.
+    """
+    if self._powers is None or len(self._powers) != n:
+      lags = np.subtract.outer(np.arange(n), np.arange(n))
+      self._powers = np.where(lags >= 0, self._a ** np.maximum(lags, 0), 0.0)
+    kicks = self._step_sigma * self._random.standard_normal((n, self._dim))
+    values = (self._powers @ kicks
+              + self._a ** np.arange(1, n + 1)[:, None] * self.value)
+    self.value = values[-1]
+    return values
 
 
 class PositionEstimate(SensorModel):
@@ -79,57 +113,67 @@ class PositionEstimate(SensorModel):
   def __init__(self, random_state, noise_m, bias_m, bias_time_constant_s,
                sample_period_s):
     super().__init__(random_state)
-    self._noise_m = float(noise_m)
     self.bias = GaussMarkovBias(random_state, 3, bias_m,
                                 bias_time_constant_s, sample_period_s)
+    self._errors = Block(lambda n: self.bias.steps(n) + float(noise_m)
+                         * random_state.standard_normal((n, 3)))
 
-  def corrupt(self, value):
-    return (value + self.bias.step()
-            + self._noise_m * self._random.standard_normal(3))
+  def __call__(self, value, random_state=None):
+    return value + self._errors.take()
 
 
 def quaternion_multiply(q, r):
-  """Hamilton product of (w, x, y, z) quaternions."""
-  w0, x0, y0, z0 = q
-  w1, x1, y1, z1 = r
-  return np.array([w0 * w1 - x0 * x1 - y0 * y1 - z0 * z1,
+  """Hamilton products of (..., 4) arrays of (w, x, y, z) quaternions."""
+  w0, x0, y0, z0 = np.moveaxis(np.asarray(q, float), -1, 0)
+  w1, x1, y1, z1 = np.moveaxis(np.asarray(r, float), -1, 0)
+  return np.stack([w0 * w1 - x0 * x1 - y0 * y1 - z0 * z1,
                    w0 * x1 + x0 * w1 + y0 * z1 - z0 * y1,
                    w0 * y1 - x0 * z1 + y0 * w1 + z0 * x1,
-                   w0 * z1 + x0 * y1 - y0 * x1 + z0 * w1])
+                   w0 * z1 + x0 * y1 - y0 * x1 + z0 * w1], axis=-1)
 
 
-def rotation_quaternion(rotation_vector):
-  """The (w, x, y, z) quaternion of a rotation vector (axis times angle)."""
-  angle = float(np.linalg.norm(rotation_vector))
-  if angle == 0.0:
-    return np.array([1.0, 0.0, 0.0, 0.0])
-  axis = rotation_vector / angle
-  return np.concatenate([[np.cos(angle / 2)], np.sin(angle / 2) * axis])
+def rotation_quaternions(rotation_vectors):
+  """(n, 4) quaternions of (n, 3) rotation vectors (axis times angle)."""
+  angles = np.linalg.norm(rotation_vectors, axis=-1, keepdims=True)
+  # sin(a/2)/a, which tends to 1/2 as a -> 0.
+  scale = np.where(angles > 0, np.sin(angles / 2) / np.where(
+      angles > 0, angles, 1.0), 0.5)
+  return np.concatenate([np.cos(angles / 2), scale * rotation_vectors],
+                        axis=-1)
+
+
+def _right_product_matrices(r):
+  """(n, 4, 4) M with M @ q = q * r, for (n, 4) quaternions r."""
+  w, x, y, z = r.T
+  return np.stack([np.stack([w, -x, -y, -z], -1),
+                   np.stack([x, w, z, -y], -1),
+                   np.stack([y, -z, w, x], -1),
+                   np.stack([z, y, -x, w], -1)], axis=1)
 
 
 class AttitudeNoise(SensorModel):
   """An attitude estimate: the true one turned by a small random rotation.
 
   The rotation vector, in the body frame, has independent normal components
-  of standard deviation `sigma_rad`.
+  of standard deviation `sigma_rad`: reading = truth * error.
   """
 
   def __init__(self, random_state, sigma_rad):
     super().__init__(random_state)
-    self._sigma_rad = float(sigma_rad)
+    self._errors = Block(lambda n: _right_product_matrices(
+        rotation_quaternions(float(sigma_rad)
+                             * random_state.standard_normal((n, 3)))))
 
-  def corrupt(self, value):
-    error = rotation_quaternion(
-        self._sigma_rad * self._random.standard_normal(3))
-    noisy = quaternion_multiply(value, error)
-    return noisy / np.linalg.norm(noisy)
+  def __call__(self, value, random_state=None):
+    # A unit quaternion times a unit quaternion: unit, to rounding.
+    return self._errors.take() @ value
 
 
 def quantize(value, resolution):
   """`value` rounded to a multiple of `resolution` (as it is if 0)."""
   if resolution <= 0:
     return value
-  return np.round(value / resolution) * resolution
+  return np.rint(value / resolution) * resolution
 
 
 class ForcePads(SensorModel):
@@ -137,12 +181,13 @@ class ForcePads(SensorModel):
 
   def __init__(self, random_state, dim, noise_n, resolution_n):
     super().__init__(random_state)
-    self._dim = dim
-    self._noise_n, self._resolution_n = float(noise_n), float(resolution_n)
+    self._resolution_n = float(resolution_n)
+    self._noise = Block(lambda n: float(noise_n)
+                        * random_state.standard_normal((n, dim)))
 
-  def corrupt(self, value):
-    noisy = value + self._noise_n * self._random.standard_normal(self._dim)
-    return np.maximum(quantize(noisy, self._resolution_n), 0.0)
+  def __call__(self, value, random_state=None):
+    noisy = quantize(value + self._noise.take(), self._resolution_n)
+    return np.maximum(noisy, 0.0)
 
 
 class Encoder(SensorModel):
@@ -152,7 +197,7 @@ class Encoder(SensorModel):
     super().__init__(random_state)
     self._resolution = float(resolution)
 
-  def corrupt(self, value):
+  def __call__(self, value, random_state=None):
     return quantize(value, self._resolution)
 
 
@@ -164,6 +209,33 @@ MID_GREY_LEVEL = 128.0
 def camera_noise_variance(signal_levels, sigma_levels):
   """Noise variance (levels^2) of pixels of the given signal (levels)."""
   return sigma_levels ** 2 * 0.5 * (1.0 + signal_levels / MID_GREY_LEVEL)
+
+
+@functools.lru_cache(maxsize=1)
+def _normal_quantiles():
+  """2^16 equiprobable quantiles of the standard normal, unit variance."""
+  inv_cdf = statistics.NormalDist().inv_cdf
+  quantiles = np.array([inv_cdf((i + 0.5) / 2 ** 16) for i in range(2 ** 16)])
+  return (quantiles / quantiles.std()).astype(np.float32)
+
+
+class ImageNoise:
+  """Standard normal noise for whole images, fast.
+
+  An image needs tens of thousands of normals a frame; drawing them costs
+  more than the rest of the camera model. Here each is one of 2^16
+  equiprobable quantiles of the normal picked by a random 16-bit integer:
+  unit variance, tails cut at 4.3 sigma, three times faster.
+  """
+
+  def __init__(self, random_state):
+    self._generator = np.random.default_rng(
+        random_state.randint(2 ** 32, size=4))
+    self._quantiles = _normal_quantiles()
+
+  def standard_normal(self, shape):
+    return self._quantiles[self._generator.integers(
+        0, 2 ** 16 - 1, size=shape, endpoint=True, dtype=np.uint16)]
 
 
 class CameraImage(SensorModel):
@@ -178,19 +250,29 @@ class CameraImage(SensorModel):
   def __init__(self, random_state, sigma_levels, exposure_drift_frac,
                white_balance_drift_frac):
     super().__init__(random_state)
-    self._sigma_levels = float(sigma_levels)
-    exposure = 1.0 + self._random.uniform(-exposure_drift_frac,
+    exposure = 1.0 + random_state.uniform(-exposure_drift_frac,
                                           exposure_drift_frac)
-    white_balance = 1.0 + self._random.uniform(
+    white_balance = 1.0 + random_state.uniform(
         -white_balance_drift_frac, white_balance_drift_frac, size=3)
     self.gains = exposure * white_balance
+    self._gains = self.gains.astype(np.float32)
+    # camera_noise_variance(s) = read + shot * s, as float32 constants.
+    self._read_variance = np.float32(0.5 * float(sigma_levels) ** 2)
+    self._shot_variance = np.float32(self._read_variance / MID_GREY_LEVEL)
+    self._noise = ImageNoise(random_state)
 
-  def corrupt(self, value):
-    signal = np.minimum(value * self.gains, 255.0)
-    noise = self._random.standard_normal(signal.shape)
-    noisy = signal + np.sqrt(camera_noise_variance(
-        signal, self._sigma_levels)) * noise
-    return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
+  def __call__(self, value, random_state=None):
+    # In place where it can be: a frame is 37 000 numbers.
+    signal = value.astype(np.float32)
+    signal *= self._gains
+    np.minimum(signal, np.float32(255.0), out=signal)
+    noise = self._shot_variance * signal
+    noise += self._read_variance
+    np.sqrt(noise, out=noise)
+    noise *= self._noise.standard_normal(signal.shape)
+    signal += noise
+    np.rint(signal, out=signal)
+    return np.clip(signal, 0, 255, out=signal).astype(np.uint8)
 
 
 class DepthImage(SensorModel):
@@ -202,9 +284,10 @@ class DepthImage(SensorModel):
 
   def __init__(self, random_state, noise_m_per_m2):
     super().__init__(random_state)
-    self._noise_m_per_m2 = float(noise_m_per_m2)
+    self._noise_m_per_m2 = np.float32(noise_m_per_m2)
+    self._noise = ImageNoise(random_state)
 
-  def corrupt(self, value):
-    noise = self._random.standard_normal(value.shape).astype(np.float32)
-    noisy = value + np.float32(self._noise_m_per_m2) * value * value * noise
+  def __call__(self, value, random_state=None):
+    noise = self._noise.standard_normal(value.shape)
+    noisy = value + self._noise_m_per_m2 * value * value * noise
     return np.maximum(noisy, np.float32(0.0))

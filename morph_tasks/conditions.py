@@ -29,6 +29,9 @@ import zlib
 
 import numpy as np
 
+from arenas.transport import DROP_MARKER_INNER_RADIUS_M
+from arenas.transport import DROP_ZONE_RADIUS_M
+
 # Units of the kinds of field; the kind decides what a value may be.
 _NUMBER, _RANGE, _FLAG, _COUNT = 'number', 'range', 'flag', 'count'
 
@@ -247,10 +250,22 @@ class Conditions:
   def is_ideal(self):
     return self == IDEAL
 
+  @property
+  def drop_zone_ring_marker(self):
+    """Whether the drop zone is the ring marker (else the ideal green disc).
+
+    A varied scene or an inexact brief needs a marker that can be seen.
+    """
+    return self.scene_variety or self.drop_zone_brief_error_m > 0
+
   def data_sheet(self):
     """The sensors' `DataSheet` that these conditions' vehicle publishes."""
-    values = {}
+    values = dict(drop_zone_marker_radii_m=(
+        (DROP_MARKER_INNER_RADIUS_M, DROP_ZONE_RADIUS_M)
+        if self.drop_zone_ring_marker else None))
     for field in dataclasses.fields(DataSheet):
+      if field.name in values:
+        continue
       value = getattr(self, field.name)
       if _FIELDS_BY_NAME[field.name].metadata['kind'] == _RANGE:
         low, high = _as_range(value)
@@ -285,9 +300,18 @@ class DataSheet:
   down_camera_hz: float
   front_camera_hz: float
   camera_noise_sigma_levels: float
+  camera_exposure_drift_frac: float
+  camera_white_balance_drift_frac: float
   camera_latency_s: float
   depth_noise_m_per_m2: float
+  # The room: whether colours, textures and lights vary (the payload's
+  # colour is then unknown), and how much clutter may lie about.
+  scene_variety: bool
+  max_distractors: int
   drop_zone_brief_error_m: float
+  # The drop zone's marker: a white ring (inner, outer radius, m) around a
+  # black disc; None: the ideal world's plain green disc of the zone.
+  drop_zone_marker_radii_m: object
 
 
 @dataclasses.dataclass(frozen=True)

@@ -14,12 +14,17 @@ on the first reset, after `initialize_episode_mjcf`, and so builds a second
 Physics and a second rendering context for the same model. `Environment`
 compares the model's XML with the one it compiled and keeps the Physics
 when they match.
+
+`Updater` plans the samples of delayed and slow observables (the noisy pose
+estimate, the cameras) without composer's search for unseen samples, which
+cannot find any there; the observations are the same.
 """
 
 import mujoco
 import numpy as np
 from dm_control import composer
 from dm_control import mjcf
+from dm_control.composer import observation
 
 _RK4 = int(mujoco.mjtIntegrator.mjINT_RK4)
 
@@ -52,6 +57,42 @@ class Physics(mjcf.Physics):
       self._warnings[:] = counts_after
 
 
+class Updater(observation.Updater):
+  """composer's observation updater, planning regular samples directly.
+
+  For an observable with a delay or a slow rate, composer plans each
+  control step's samples and then searches them for ones no read will see
+  (`Buffer.drop_unobserved_upcoming_items`): for a delayed pose reading
+  that search costs more than the reading. With a buffer of one, a fixed
+  delay and an update interval of whole control steps, no sample can go
+  unseen (the reads come one control step apart, a sample is the latest
+  for one interval), so the search finds nothing and is skipped here. The
+  schedules, and so the observations, are the same.
+  """
+
+  def prepare_for_next_control_step(self):
+    steps_per_control = self._physics_steps_per_control_step
+    searched = []
+    for enabled in self._enabled_list:
+      interval, delay = enabled.update_interval, enabled.delay
+      if (callable(interval) or callable(delay) or enabled.buffer_size != 1
+          or interval % steps_per_control
+          or (interval == 1 and delay == 0)):
+        searched.append(enabled)
+        continue
+      schedule = enabled.update_schedule
+      last = schedule[-1][0] if schedule else self._step_counter
+      while last < self._step_counter + 2 * steps_per_control:
+        last += interval
+        schedule.append((last, delay))
+    # composer's own planning for the rest.
+    enabled_list, self._enabled_list = self._enabled_list, searched
+    try:
+      super().prepare_for_next_control_step()
+    finally:
+      self._enabled_list = enabled_list
+
+
 class Environment(composer.Environment):
   """`composer.Environment` stepping the `Physics` above.
 
@@ -64,6 +105,14 @@ class Environment(composer.Environment):
         'recompile_mjcf_every_episode', True)
     self._compiled_source = None
     super().__init__(task, **kwargs)
+
+  def _make_observation_updater(self):
+    # composer.Environment._make_observation_updater, with `Updater` above.
+    return Updater(
+        self._task.observables, self._task.physics_steps_per_control_step,
+        self._strip_singleton_obs_buffer_dim,
+        self._delayed_observation_padding
+        == composer.ObservationPadding.INITIAL_VALUE)
 
   def _recompile_physics(self):
     mjcf_model = self._task.root_entity.mjcf_model

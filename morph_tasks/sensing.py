@@ -59,7 +59,13 @@ class VehicleSensors:
       obs.enabled = True
     pose_delay = steps(conditions.pose_latency_s, physics_timestep_s)
     for name in POSE:
-      getattr(observables, name).delay = pose_delay or None
+      obs = getattr(observables, name)
+      obs.delay = pose_delay or None
+      if pose_delay:
+        # One estimate per control step: with a delay composer otherwise
+        # plans a sample every physics step and drops the unseen ones, at
+        # a cost per planned sample.
+        obs.update_interval = steps(control_timestep_s, physics_timestep_s)
     camera_delay = steps(conditions.camera_latency_s, physics_timestep_s)
     for name, pair in observables.cameras.items():
       interval = camera_update_interval(

@@ -75,12 +75,10 @@ class Transport(composer.Task):
     self._drawn_for_mjcf = False
     self._brief_drop_offset_m = (0.0, 0.0)
     c = self._conditions
-    # The ideal world keeps its one plain scene and green drop zone; a
-    # varied scene or an inexact brief needs the marker that can be seen.
     self._arena = TransportArena(
         layout=layout, scene_variety=c.scene_variety,
         max_distractors=c.max_distractors,
-        ring_marker=c.scene_variety or c.drop_zone_brief_error_m > 0)
+        ring_marker=c.drop_zone_ring_marker)
     self._vehicle = quadcopter.MorphingQuadcopter()
     self._payload = Payload(shape=self._arena.current.payload_shape)
     # The model built now is then the first episode's, if the world is fixed.

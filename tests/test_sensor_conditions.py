@@ -6,10 +6,12 @@ against the preset's numbers.
 
 import numpy as np
 import pytest
+from dm_control.composer import observation
 
 import morph_tasks
 from entities import sensor_models
 from entities import sensor_observables
+from morph_tasks import environment
 from morph_tasks import sensing
 
 _OBS = 'quadcopter/'
@@ -192,11 +194,10 @@ def test_gauss_markov_bias_at_the_presets_time_constant():
       period_s)
   start = bias.value.copy()
   _within(start.std(), preset.position_bias_m)
-  for _ in range(int(round(tau_s / period_s))):
-    bias.step()
-  _within(bias.value.std(), preset.position_bias_m)
+  values = bias.steps(int(round(tau_s / period_s)))
+  _within(values[-1].std(), preset.position_bias_m)
   # One correlation time later the correlation is 1/e.
-  _within(np.corrcoef(start, bias.value)[0, 1], np.exp(-1.0))
+  _within(np.corrcoef(start, values[-1])[0, 1], np.exp(-1.0))
 
 
 def test_imu_noise_from_the_densities_and_turn_on_biases(realistic_standing):
@@ -469,3 +470,48 @@ def test_ideal_keeps_its_one_plain_scene():
   assert not [g for g in arena.mjcf_model.find_all('geom')
               if g.name.startswith(('distractor', 'drop_zone_centre'))]
   env.close()
+
+
+# -- The data sheet ----------------------------------------------------------------
+
+
+def test_data_sheet_describes_the_marker_and_the_cameras():
+  env = morph_tasks.load('paper_box', seed=0, conditions='realistic')
+  env.reset()
+  sheet, conditions = env.task.sensor_data_sheet, env.task.conditions
+  inner_m, outer_m = sheet.drop_zone_marker_radii_m
+  arena = env.task.arena.mjcf_model
+  assert env.physics.bind(arena.find('geom', 'drop_zone')).size[0] == outer_m
+  assert env.physics.bind(
+      arena.find('geom', 'drop_zone_centre')).size[0] == inner_m
+  assert (sheet.down_camera_hz, sheet.front_camera_hz) == (
+      conditions.down_camera_hz, conditions.front_camera_hz)
+  assert sheet.camera_exposure_drift_frac == (
+      conditions.camera_exposure_drift_frac)
+  assert sheet.scene_variety and sheet.max_distractors == 3
+  env.close()
+  assert morph_tasks.CONDITIONS['ideal'].data_sheet().drop_zone_marker_radii_m \
+      is None
+
+
+def test_updater_plans_the_same_observations_as_composers():
+  """The environment's `Updater` skips a search; the readings are equal."""
+  runs = []
+  for updater_class in (environment.Updater, observation.Updater):
+    env = morph_tasks.load('paper_box', seed=0, conditions='harsh')
+    env.reset()
+    assert isinstance(env._observation_updater, environment.Updater)  # pylint: disable=protected-access
+    env._observation_updater = updater_class(  # pylint: disable=protected-access
+        env.task.observables, env.task.physics_steps_per_control_step,
+        True, True)
+    timestep = env.reset()
+    observations = [timestep.observation]
+    for step in range(60):
+      _hold(env, (0.01 * step, 0.0, 1.3))
+      observations.append(env.step(_hover_action(env)).observation)
+    runs.append(observations)
+    env.close()
+  for ours, composers in zip(*runs):
+    assert ours.keys() == composers.keys()
+    for key in ours:
+      np.testing.assert_array_equal(ours[key], composers[key], err_msg=key)
