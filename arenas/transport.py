@@ -272,18 +272,20 @@ class TransportArena(composer.Arena):
     """The `Scenery` that varies the look per episode, or None (fixed)."""
     return self._scenery
 
-  def keep_clear(self, start_xy_m, start_radius_m, drop_uncertainty_m):
+  def keep_clear(self, start_xy_m, start_radius_m, pickup_radius_m,
+                 drop_uncertainty_m):
     """Where distractors may not lie in the current world (`KeepClear`).
 
-    Clear of the pickup (0.6 m, SPEC), the start, the drop zone with the
-    brief's uncertainty, the barrier and its approaches, and the walls.
+    Clear of the start and the pickup (discs of the radii given), the drop
+    zone with the brief's uncertainty, the barrier and its approaches, and
+    the walls.
     """
     world, corridor = self._current, self._corridor
     before, after = DISTRACTOR_BARRIER_MARGIN_M
     x_lo, x_hi = ARENA_X_RANGE_M
     margin = DISTRACTOR_WALL_MARGIN_M
     return KeepClear(
-        discs=(((world.pickup_x_m, world.pickup_y_m), 0.6),
+        discs=(((world.pickup_x_m, world.pickup_y_m), pickup_radius_m),
                (tuple(start_xy_m), start_radius_m),
                ((world.drop_x_m, world.drop_y_m),
                 DROP_ZONE_RADIUS_M + drop_uncertainty_m

@@ -62,9 +62,11 @@ class VehicleSensors:
       obs = getattr(observables, name)
       obs.delay = pose_delay or None
       if pose_delay:
-        # One estimate per control step: with a delay composer otherwise
-        # plans a sample every physics step and drops the unseen ones, at
-        # a cost per planned sample.
+        # One estimate per control step, at the control step's end; it
+        # arrives `pose_delay` later and is read at the next control step
+        # from then (a latency counts in whole control steps, as an agent
+        # reading at control steps sees it). Otherwise composer plans a
+        # sample every physics step and searches out the unseen ones.
         obs.update_interval = steps(control_timestep_s, physics_timestep_s)
     camera_delay = steps(conditions.camera_latency_s, physics_timestep_s)
     for name, pair in observables.cameras.items():

@@ -229,6 +229,8 @@ class Transport(composer.Task):
         physics, drawn.stream('scene'), self._payload.geom,
         start_xy_m=VEHICLE_START_XY_M,
         start_radius_m=self._calibration.open_reach_m + 0.3,
+        # SPEC: 0.6 m from the pickup; and clear of the open members there.
+        pickup_radius_m=max(0.6, self._calibration.open_reach_m + 0.15),
         drop_uncertainty_m=drawn.drop_zone_brief_error_m)
     world = self._arena.current
     self._vehicle.set_pose(

@@ -431,8 +431,9 @@ def test_distractors_lie_clear_of_the_mission():
     counts.append(len(clutter))
     for slot, (x, y, z) in enumerate(clutter):
       radius = arena.scenery.distractor_radius_m(slot)
+      # SPEC's 0.6 m, and beyond the open members' reach over the payload.
       assert np.hypot(x - world.pickup_x_m, y - world.pickup_y_m) - radius \
-          >= 0.6
+          >= max(0.6, env.task.calibration.open_reach_m)
       assert np.hypot(x, y) - radius >= env.task.calibration.open_reach_m
       assert np.hypot(x - world.drop_x_m, y - world.drop_y_m) - radius >= (
           arena.drop_zone_radius_m
