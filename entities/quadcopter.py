@@ -256,13 +256,30 @@ def _is_descendant(model, body_id, ancestor_id):
 class MorphingQuadcopter(composer.Entity):
   """A quadrotor whose four arm-legs are its landing gear and its gripper."""
 
-  def _build(self, name='quadcopter'):
+  def _build(self, name='quadcopter', rotor_time_constant_s=0.0,
+             fluid_drag=False):
+    """Builds the vehicle.
+
+    Args:
+      name: the model's name.
+      rotor_time_constant_s: 0 for rotors whose thrust follows the command
+        at once; above 0, each rotor's thrust lags its command as a first
+        order system with this time constant (MuJoCo actuator dynamics,
+        `actuator_dynprm[:, 0]`, which a task may change per episode).
+      fluid_drag: every geom feels MuJoCo's ellipsoid fluid model (it acts
+        when the model's air density or viscosity is above 0).
+    """
+    if rotor_time_constant_s < 0:
+      raise ValueError(f'rotor_time_constant_s={rotor_time_constant_s!r} '
+                       'must be >= 0 s')
     root = mjcf.RootElement(model=name)
     self._mjcf_root = root
     # Radians, as composer's arenas use: attaching does not convert angles.
     root.compiler.angle = 'radian'
     root.default.geom.contype = 1
     root.default.geom.conaffinity = 1
+    if fluid_drag:
+      root.default.geom.fluidshape = 'ellipsoid'
     root.default.joint.damping = JOINT_DAMPING_NMS_PER_RAD
     root.default.joint.armature = 0.002
     # Stiff joint stops (time constant of two 4 ms physics steps): the servo
@@ -302,11 +319,16 @@ class MorphingQuadcopter(composer.Entity):
       tendon.add('joint', joint=knee, coef=0.25)
     self._tendon = tendon
 
+    # A lagging rotor is a first-order filter on its command, integrated
+    # exactly; actearly makes the thrust of a step the filter's output at
+    # its end, so the lag is the time constant and not one step more.
+    lag = (dict(dyntype='filterexact', dynprm=(rotor_time_constant_s,),
+                actearly=True) if rotor_time_constant_s > 0 else {})
     self._thrust_actuators = [
         root.actuator.add(
-            'motor', name=f'thrust_{i}', site=site,
+            'general' if lag else 'motor', name=f'thrust_{i}', site=site,
             gear=(0, 0, 1, 0, 0, -ROTOR_SPIN[i] * YAW_TORQUE_PER_THRUST_M),
-            ctrllimited=True, ctrlrange=(0.0, U_MAX_N))
+            ctrllimited=True, ctrlrange=(0.0, U_MAX_N), **lag)
         for i, site in enumerate(self._thrust_sites)]
     # Tension only: a tendon can pull, not push, so the servo's force is
     # one-sided and the springs alone open the members.
@@ -432,6 +454,11 @@ class MorphingQuadcopter(composer.Entity):
   @property
   def body(self):
     return self._body
+
+  @property
+  def thrust_sites(self):
+    """The rotors' centres, where their thrust acts (one site each)."""
+    return tuple(self._thrust_sites)
 
   @property
   def tip_sites(self):

@@ -16,7 +16,9 @@ from arenas.transport import TransportArena
 from arenas.transport import nominal_value
 from entities import quadcopter
 from entities.payloads import Payload
+from morph_tasks import calibration_error as calibration_error_lib
 from morph_tasks import conditions as conditions_lib
+from morph_tasks import disturbances as disturbances_lib
 from morph_tasks import sensing
 from morph_tasks.episode import EpisodeLog
 from morph_tasks.episode import Progress
@@ -79,8 +81,16 @@ class Transport(composer.Task):
         layout=layout, scene_variety=c.scene_variety,
         max_distractors=c.max_distractors,
         ring_marker=c.drop_zone_ring_marker)
-    self._vehicle = quadcopter.MorphingQuadcopter()
-    self._payload = Payload(shape=self._arena.current.payload_shape)
+    # Built with the data sheet's rotor lag; each episode sets its own.
+    fluid_drag = c.air_density_kg_m3 > 0 or c.air_viscosity_pa_s > 0
+    self._vehicle = quadcopter.MorphingQuadcopter(
+        rotor_time_constant_s=c.data_sheet().rotor_time_constant_s,
+        fluid_drag=fluid_drag)
+    self._payload = Payload(
+        shape=self._arena.current.payload_shape,
+        torsional_friction_m=c.payload_torsional_friction_m,
+        rolling_friction_m=c.payload_rolling_friction_m,
+        fluid_drag=fluid_drag)
     # The model built now is then the first episode's, if the world is fixed.
     self._fit_payload_to_world()
     self._arena.add_free_entity(self._vehicle)
@@ -89,6 +99,11 @@ class Transport(composer.Task):
     self.set_timesteps(control_timestep=control_timestep_s,
                        physics_timestep=physics_timestep_s)
     self._calibration = self._vehicle.calibration()
+    self._disturbances = disturbances_lib.WorldDisturbances(
+        self._vehicle, rotor_radius_m=quadcopter.ROTOR_RADIUS_M,
+        control_timestep_s=control_timestep_s)
+    self._calibration_error = calibration_error_lib.CalibrationError(
+        self._vehicle, self._calibration)
     # A hair above the floor, so the members settle onto it.
     self._standing_height_m = self._calibration.standing_height_m + 1e-3
 
@@ -248,6 +263,11 @@ class Transport(composer.Task):
         quaternion=(np.cos(half_yaw), 0.0, 0.0, np.sin(half_yaw)))
     self._payload.set_velocity(physics, velocity=np.zeros(3),
                                angular_velocity=np.zeros(3))
+    # The world's physics of this episode: the air, the rotors, the true
+    # vehicle against its data sheet.
+    self._disturbances.initialize_episode(physics, self._drawn_conditions)
+    self._calibration_error.initialize_episode(physics,
+                                               self._drawn_conditions)
     self._progress = Progress()
     self._log = EpisodeLog()
     self._wall_touching = False
@@ -282,6 +302,9 @@ class Transport(composer.Task):
         for w in self._arena.corridor.walls])
     self._floor_geom_id = model.name2id(
         self._arena.floor.full_identifier, 'geom')
+    self._disturbances.bind(
+        physics, floor_height_m=float(model.geom_pos[self._floor_geom_id, 2]))
+    self._calibration_error.bind(physics)
     self._mover_geom_ids = np.append(self._vehicle_geom_ids,
                                      self._payload_geom_id)
     self._geom_distance_fromto = np.zeros(6)
@@ -313,6 +336,10 @@ class Transport(composer.Task):
                                  corridor.exit_x_m + 2 * payload_reach)
 
   # -- Hooks ----------------------------------------------------------------
+
+  def before_step(self, physics, action, random_state):
+    super().before_step(physics, action, random_state)
+    self._disturbances.before_step(physics)
 
   def after_substep(self, physics, random_state):
     # Count every onset of wall contact, which a control-rate check could
