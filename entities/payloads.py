@@ -5,6 +5,8 @@ the downward camera can segment it. Nothing but contact and gravity acts on
 it: the task adds it with a free joint and never touches it again.
 """
 
+import math
+
 from dm_control import composer
 from dm_control import mjcf
 from dm_control.composer.observation import observable
@@ -24,8 +26,11 @@ DEFAULT_TORSIONAL_FRICTION_M = 0.01
 # face-on Cd 1.05 over a^2, whose inscribed ellipsoid shows pi a^2 / 4; a
 # cylinder side-on, L/D 1.5, Cd 0.8 over D L, its ellipsoid pi D L / 4.
 FLUID_BLUNT_DRAG_COEF = {'sphere': 0.47 / 2,
-                         'box': 1.05 / 2 * 4 / 3.141592653589793,
-                         'cylinder': 0.8 / 2 * 4 / 3.141592653589793}
+                         'box': 1.05 / 2 * 4 / math.pi,
+                         'cylinder': 0.8 / 2 * 4 / math.pi}
+# MuJoCo's defaults of the other coefficients: slender drag, angular drag,
+# Kutta lift, Magnus lift.
+_MUJOCO_FLUIDCOEF_AFTER_BLUNT = (0.25, 1.5, 1.0, 1.0)
 
 
 class Payload(composer.Entity):
@@ -34,32 +39,27 @@ class Payload(composer.Entity):
   def _build(self, shape, size_m=DEFAULT_SIZE_M, mass_kg=None,
              friction=DEFAULT_FRICTION, length_m=DEFAULT_CYLINDER_LENGTH_M,
              name=None, torsional_friction_m=DEFAULT_TORSIONAL_FRICTION_M,
-             rolling_friction_m=0.0, fluid_drag=False):
+             fluid_drag=False):
     """Builds the payload.
 
     Args:
       shape, size_m, mass_kg, friction, length_m: see `set_parameters`.
       name: the model's name.
       torsional_friction_m: spin resistance of its contacts (m).
-      rolling_friction_m: rolling resistance of its contacts (torque per
-        newton of normal force, m); above 0 its contacts get MuJoCo's
-        rolling friction (condim 6), so a ball rolls to a stop.
       fluid_drag: it feels MuJoCo's ellipsoid fluid model, with the drag
         coefficient of its shape (`FLUID_BLUNT_DRAG_COEF`).
     """
-    for what, value in (('torsional_friction_m', torsional_friction_m),
-                        ('rolling_friction_m', rolling_friction_m)):
-      if not 0.0 <= value <= 0.1:
-        raise ValueError(f'payload {what}={value!r} must be in [0, 0.1] m')
+    if not 0.0 <= torsional_friction_m <= 0.1:
+      raise ValueError(f'payload torsional_friction_m={torsional_friction_m!r}'
+                       ' must be in [0, 0.1] m')
     self._mjcf_root = mjcf.RootElement(model=name or f'payload_{shape}')
     self._torsional_friction_m = torsional_friction_m
-    self._rolling_friction_m = rolling_friction_m
     self._fluid_drag = fluid_drag
     self._geom = self._mjcf_root.worldbody.add(
         'geom', name='geom', rgba=PAYLOAD_RGBA,
-        # Priority makes this geom's friction and condim the ones every
-        # contact uses, so the payload_friction parameter means what it says.
-        priority=1, condim=6 if rolling_friction_m > 0 else 4)
+        # Priority makes this geom's friction the one every contact uses, so
+        # the payload_friction parameter means what it says.
+        priority=1, condim=4)
     self._length_m = length_m
     self.set_parameters(shape=shape, size_m=size_m, length_m=length_m,
                         mass_kg=DEFAULT_MASS_KG[shape] if mass_kg is None
@@ -86,11 +86,13 @@ class Payload(composer.Entity):
     else:
       geom.set_attributes(type='sphere', size=(half,))
     geom.mass = mass_kg
-    geom.friction = (friction, self._torsional_friction_m,
-                     self._rolling_friction_m)
+    # Rolling friction (unused at condim 4) as before; a task that wants it
+    # on the floor adds a contact pair (`Transport`).
+    geom.friction = (friction, self._torsional_friction_m, 0.001)
     if self._fluid_drag:
       geom.fluidshape = 'ellipsoid'
-      geom.fluidcoef = (FLUID_BLUNT_DRAG_COEF[shape], 0.25, 1.5, 1.0, 1.0)
+      geom.fluidcoef = (FLUID_BLUNT_DRAG_COEF[shape],
+                        *_MUJOCO_FLUIDCOEF_AFTER_BLUNT)
     self._size_m, self._mass_kg, self._friction = size_m, mass_kg, friction
 
   def _build_observables(self):

@@ -28,6 +28,7 @@ import math
 
 import mujoco
 import numpy as np
+from dm_control import mjcf
 
 # Near the ground, vertical turbulence is weaker than horizontal: MIL-F-8785C's
 # low-altitude model gives sigma_w / sigma_u = (0.177 + 0.000823 h)^0.4, about
@@ -42,22 +43,12 @@ def ground_effect_gain(height_m, rotor_radius_m):
   """Thrust in ground effect over thrust out of it: 1 / (1 - (R / 4z)^2).
 
   Cheeseman, I. C. and Bennett, W. E., "The effect of the ground on a
-  helicopter rotor in forward flight", ARC R&M 3021 (1955).
+  helicopter rotor in forward flight", ARC R&M 3021 (1955). On plain
+  floats: it runs for every rotor every control step.
   """
-  height_m = np.maximum(height_m,
-                        GROUND_EFFECT_MIN_HEIGHT_PER_RADIUS * rotor_radius_m)
+  height_m = max(height_m,
+                 GROUND_EFFECT_MIN_HEIGHT_PER_RADIUS * rotor_radius_m)
   return 1.0 / (1.0 - (rotor_radius_m / (4.0 * height_m)) ** 2)
-
-
-def ou_step(state, dt_s, time_constant_s, sigma, noise):
-  """One exact step of a zero-mean Ornstein-Uhlenbeck process.
-
-  x' = a x + sigma sqrt(1 - a^2) n, a = exp(-dt / T): the process keeps its
-  stationary standard deviation `sigma` and correlation exp(-t / T) for any
-  step, however coarse.
-  """
-  decay = math.exp(-dt_s / time_constant_s)
-  return decay * state + sigma * math.sqrt(1.0 - decay * decay) * noise
 
 
 def rotor_drag_force(air_velocity_m_s, body_z_axis, drag_n_per_m_s):
@@ -65,36 +56,64 @@ def rotor_drag_force(air_velocity_m_s, body_z_axis, drag_n_per_m_s):
 
   `air_velocity_m_s` is the vehicle's velocity relative to the air; its
   component along the rotor axis (`body_z_axis`, unit) causes no drag here.
+  Three-element sequences in, a list of three floats out.
   """
-  in_plane = air_velocity_m_s - np.dot(air_velocity_m_s,
-                                       body_z_axis) * body_z_axis
-  return -drag_n_per_m_s * in_plane
+  along = sum(a * z for a, z in zip(air_velocity_m_s, body_z_axis))
+  return [-drag_n_per_m_s * (a - along * z)
+          for a, z in zip(air_velocity_m_s, body_z_axis)]
+
+
+class _NormalBatches:
+  """Standard normal draws of one shape, taken from a stream in batches.
+
+  The same numbers, in the same order, as one draw at a time: a batch is the
+  stream's next draws. One call per batch keeps the per-step cost low.
+  """
+
+  def __init__(self, random_state, shape, batch=500):
+    self._random_state, self._shape, self._batch = random_state, shape, batch
+    self._next = batch
+    self._draws = None
+
+  def next(self):
+    if self._next == self._batch:
+      self._draws = self._random_state.standard_normal(
+          (self._batch,) + self._shape)
+      self._next = 0
+    self._next += 1
+    return self._draws[self._next - 1]
 
 
 class Wind:
-  """A mean wind of random horizontal direction plus gusts, per axis."""
+  """A mean wind of random horizontal direction plus gusts, per axis.
+
+  The gusts are Ornstein-Uhlenbeck processes stepped exactly: over a step
+  dt, x' = a x + sigma sqrt(1 - a^2) n with a = exp(-dt / T), so they keep
+  their standard deviation sigma and correlation exp(-t / T) at any step.
+  """
 
   def __init__(self, mean_speed_m_s, gust_sigma_m_s, gust_time_constant_s,
-               random_state):
+               random_state, dt_s):
     heading = random_state.uniform(0.0, 2.0 * np.pi)
     self._mean_m_s = mean_speed_m_s * np.array(
         [math.cos(heading), math.sin(heading), 0.0])
-    self._sigma_m_s = gust_sigma_m_s * np.array(
+    sigma_m_s = gust_sigma_m_s * np.array(
         [1.0, 1.0, GUST_VERTICAL_SIGMA_RATIO])
-    self._time_constant_s = gust_time_constant_s
-    self._random_state = random_state
     # Started in its stationary distribution: no transient at take-off.
-    self._gust_m_s = self._sigma_m_s * random_state.standard_normal(3)
+    self._gust_m_s = sigma_m_s * random_state.standard_normal(3)
+    self._decay = math.exp(-dt_s / gust_time_constant_s)
+    self._kick_m_s = sigma_m_s * math.sqrt(1.0 - self._decay ** 2)
+    self._noise = _NormalBatches(random_state, (3,))
 
   @property
   def velocity_m_s(self):
     """The air's velocity now (world frame)."""
     return self._mean_m_s + self._gust_m_s
 
-  def step(self, dt_s):
-    self._gust_m_s = ou_step(
-        self._gust_m_s, dt_s, self._time_constant_s, self._sigma_m_s,
-        self._random_state.standard_normal(3))
+  def step(self):
+    """Advances the gusts by one step of `dt_s`."""
+    self._gust_m_s = (self._decay * self._gust_m_s
+                      + self._kick_m_s * self._noise.next())
 
 
 class WorldDisturbances:
@@ -115,16 +134,20 @@ class WorldDisturbances:
       return  # The same model, maybe varied already: keep its nominals.
     self._bound_model = model
     self._floor_height_m = floor_height_m
-    self._actuator_ids = np.array(
+    self._actuator_ids = _index(
         physics.bind(self._vehicle.thrust_actuators).element_id)
-    self._site_ids = np.array(
-        physics.bind(self._vehicle.thrust_sites).element_id)
+    self._site_ids = _index(physics.bind(self._vehicle.thrust_sites).element_id)
     self._body_id = int(physics.bind(self._vehicle.body).element_id)
     self._nominal_gear = model.actuator_gear[self._actuator_ids].copy()
     self._has_rotor_lag = bool(
         (model.actuator_dyntype[self._actuator_ids]
          != mujoco.mjtDyn.mjDYN_NONE).all())
-    self._body_velocity = np.zeros(6)
+    self._free_joint_dof = int(physics.bind(
+        mjcf.get_frame_freejoint(self._vehicle.mjcf_model)).dofadr)
+    # Views into the model: written in place every control step.
+    self._wind_view = model.opt.wind
+    self._gear = np.zeros_like(self._nominal_gear)
+    self._rotors = len(self._nominal_gear)
 
   def initialize_episode(self, physics, drawn):
     """Sets the episode's air, rotors and wind; call after the poses."""
@@ -136,23 +159,25 @@ class WorldDisturbances:
                        'built with rotor lag (rotor_time_constant_s > 0)')
     if self._has_rotor_lag:
       model.actuator_dynprm[self._actuator_ids, 0] = tau_s
+    rotors = self._rotors
     spread = drawn.rotor_thrust_spread_frac
     self._thrust_factor = 1.0 + drawn.stream('rotor_spread').uniform(
-        -spread, spread, len(self._actuator_ids))
+        -spread, spread, rotors)
     self._set_gear(model, self._thrust_factor)
-    self._thrust_noise = drawn.stream('rotor_noise')
+    self._thrust_noise_frac = drawn.rotor_thrust_noise_frac
+    self._thrust_noise = _NormalBatches(drawn.stream('rotor_noise'), (rotors,))
     model.opt.density = drawn.air_density_kg_m3
     model.opt.viscosity = drawn.air_viscosity_pa_s
     self._wind = None
     if drawn.wind_mean_speed_m_s > 0 or drawn.wind_gust_sigma_m_s > 0:
       self._wind = Wind(drawn.wind_mean_speed_m_s, drawn.wind_gust_sigma_m_s,
                         drawn.wind_gust_time_constant_s,
-                        drawn.stream('wind'))
-    model.opt.wind[:] = (self._wind.velocity_m_s if self._wind
-                         else np.zeros(3))
+                        drawn.stream('wind'), self._control_timestep_s)
+    self._wind_view[:] = self.wind_m_s
     data.xfrc_applied[self._body_id] = 0.0
-    self._applies_force = (drawn.rotor_drag_n_per_m_s > 0
-                           or drawn.ground_effect)
+    self._rotor_drag_n_per_m_s = drawn.rotor_drag_n_per_m_s
+    self._ground_effect = drawn.ground_effect
+    self._applies_force = self._rotor_drag_n_per_m_s > 0 or self._ground_effect
 
   @property
   def wind_m_s(self):
@@ -160,42 +185,62 @@ class WorldDisturbances:
     return self._wind.velocity_m_s if self._wind else np.zeros(3)
 
   def _set_gear(self, model, factor):
-    model.actuator_gear[self._actuator_ids] = (self._nominal_gear
-                                               * factor[:, None])
+    np.multiply(self._nominal_gear, factor[:, None], out=self._gear)
+    model.actuator_gear[self._actuator_ids] = self._gear
+    self._thrust_gear = self._gear[:, 2].tolist()
 
   def before_step(self, physics):
     """Advances the wind and the thrust noise, applies drag and ground effect."""
     model, data = physics.model.ptr, physics.data.ptr
-    drawn = self._drawn
     if self._wind:
-      self._wind.step(self._control_timestep_s)
-      model.opt.wind[:] = self._wind.velocity_m_s
-    if drawn.rotor_thrust_noise_frac > 0:
+      self._wind.step()
+      self._wind_view[:] = self._wind.velocity_m_s
+    if self._thrust_noise_frac > 0:
       self._set_gear(model, self._thrust_factor * (
-          1.0 + drawn.rotor_thrust_noise_frac
-          * self._thrust_noise.standard_normal(len(self._actuator_ids))))
+          1.0 + self._thrust_noise_frac * self._thrust_noise.next()))
     if self._applies_force:
       data.xfrc_applied[self._body_id] = self._body_wrench(model, data)
 
   def _body_wrench(self, model, data):
-    """Rotor drag and ground effect: (force, torque) at the body's centre."""
+    """Rotor drag and ground effect: (force, torque) at the body's centre.
+
+    On plain floats: numpy's per-call overhead on 3- and 4-vectors would
+    cost as much as the physics step.
+    """
     body = self._body_id
-    z_axis = data.xmat[body, 2::3]  # The rotation's third column.
-    wrench = np.zeros(6)
-    drawn = self._drawn
-    if drawn.rotor_drag_n_per_m_s > 0:
-      mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_BODY, body,
-                               self._body_velocity, 0)
-      wrench[:3] = rotor_drag_force(
-          self._body_velocity[3:] - model.opt.wind, z_axis,
-          drawn.rotor_drag_n_per_m_s)
-    if drawn.ground_effect:
-      ids = self._actuator_ids
-      thrust_n = data.actuator_force[ids] * model.actuator_gear[ids, 2]
-      rotors = data.site_xpos[self._site_ids]
-      gain = ground_effect_gain(rotors[:, 2] - self._floor_height_m,
-                                self._rotor_radius_m)
-      forces = np.outer(thrust_n * (gain - 1.0), z_axis)
-      wrench[:3] += forces.sum(0)
-      wrench[3:] = np.cross(rotors - data.xipos[body], forces).sum(0)
-    return wrench
+    xmat = data.xmat[body].tolist()
+    z_axis = (xmat[2], xmat[5], xmat[8])  # The rotation's third column.
+    force, torque = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+    if self._rotor_drag_n_per_m_s > 0:
+      # The free joint's linear velocity: the body origin's, world frame.
+      dof = self._free_joint_dof
+      air = (data.qvel[dof:dof + 3] - self._wind_view).tolist()
+      force = rotor_drag_force(air, z_axis, self._rotor_drag_n_per_m_s)
+    if self._ground_effect:
+      centre = data.xipos[body].tolist()
+      total_n, arm = 0.0, [0.0, 0.0, 0.0]
+      for actuator_force, gear, rotor in zip(
+          data.actuator_force[self._actuator_ids].tolist(),
+          self._thrust_gear, data.site_xpos[self._site_ids].tolist()):
+        extra_n = actuator_force * gear * (ground_effect_gain(
+            rotor[2] - self._floor_height_m, self._rotor_radius_m) - 1.0)
+        total_n += extra_n
+        for k in range(3):
+          arm[k] += extra_n * (rotor[k] - centre[k])
+      # Each rotor's extra thrust e_i z at r_i: the moment is (sum e_i r_i) x z.
+      force = [f + total_n * z for f, z in zip(force, z_axis)]
+      torque = _cross(arm, z_axis)
+    return force + torque
+
+
+def _index(ids):
+  """A slice for contiguous ids (reads are views), else the id array."""
+  ids = np.asarray(ids)
+  if np.array_equal(ids, np.arange(ids[0], ids[0] + len(ids))):
+    return slice(int(ids[0]), int(ids[0]) + len(ids))
+  return ids
+
+
+def _cross(a, b):
+  return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+          a[0] * b[1] - a[1] * b[0]]

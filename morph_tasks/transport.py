@@ -89,8 +89,14 @@ class Transport(composer.Task):
     self._payload = Payload(
         shape=self._arena.current.payload_shape,
         torsional_friction_m=c.payload_torsional_friction_m,
-        rolling_friction_m=c.payload_rolling_friction_m,
         fluid_drag=fluid_drag)
+    # Rolling friction where a payload rolls, on the floor: an explicit pair
+    # with MuJoCo's rolling friction (condim 6) replaces that pair's dynamic
+    # contact; the grasp's contacts keep condim 4, cheaper to solve.
+    self._payload_floor_pair = None
+    if c.payload_rolling_friction_m > 0:
+      self._payload_floor_pair = self._arena.mjcf_model.contact.add(
+          'pair', geom1=self._payload.geom, geom2=self._arena.floor, condim=6)
     # The model built now is then the first episode's, if the world is fixed.
     self._fit_payload_to_world()
     self._arena.add_free_entity(self._vehicle)
@@ -229,6 +235,11 @@ class Transport(composer.Task):
         shape=world.payload_shape, size_m=world.payload_size_m, length_m=world.payload_length_m,
         mass_kg=world.payload_mass_kg,
         friction=world.payload_friction)
+    if self._payload_floor_pair is not None:
+      rolling_m = self._conditions.payload_rolling_friction_m
+      self._payload_floor_pair.friction = (
+          world.payload_friction, world.payload_friction,
+          self._conditions.payload_torsional_friction_m, rolling_m, rolling_m)
 
   def initialize_episode(self, physics, random_state):
     # A fixed world is compiled once and skips `initialize_episode_mjcf`

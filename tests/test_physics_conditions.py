@@ -113,10 +113,10 @@ def _payload_free_joint(env):
 
 def test_gusts_have_the_presets_sigma_and_time_constant():
   sigma, tau_s, dt_s = 0.5, 2.0, 0.02
-  wind = disturbances.Wind(1.0, sigma, tau_s, np.random.RandomState(0))
+  wind = disturbances.Wind(1.0, sigma, tau_s, np.random.RandomState(0), dt_s)
   samples = []
   for _ in range(200_000):
-    wind.step(dt_s)
+    wind.step()
     samples.append(wind.velocity_m_s)
   samples = np.array(samples)
   gusts = samples - samples.mean(0)
@@ -147,8 +147,8 @@ def _vehicle_free_joint(env):
 
 
 def test_ground_effect_raises_thrust_near_the_floor():
-  gain = disturbances.ground_effect_gain(
-      np.array([0.035, 0.07, 0.14, 0.5, 2.0]), quadcopter.ROTOR_RADIUS_M)
+  gain = [disturbances.ground_effect_gain(z, quadcopter.ROTOR_RADIUS_M)
+          for z in (0.035, 0.07, 0.14, 0.5, 2.0)]
   np.testing.assert_allclose(gain, [4 / 3, 1 / (1 - 1 / 16), 1 / (1 - 1 / 64),
                                     1 / (1 - (0.07 / 2.0) ** 2),
                                     1 / (1 - (0.07 / 8.0) ** 2)])
@@ -167,8 +167,8 @@ def test_ground_effect_raises_thrust_near_the_floor():
                      np.random.RandomState(0))
     lifts.append(physics.data.xfrc_applied[body, 2])
   rotor_heights = np.array(heights_m) + quadcopter.ROTOR_HEIGHT_M
-  expected = 4 * 5.0 * (disturbances.ground_effect_gain(
-      rotor_heights, quadcopter.ROTOR_RADIUS_M) - 1)
+  expected = [4 * 5.0 * (disturbances.ground_effect_gain(
+      z, quadcopter.ROTOR_RADIUS_M) - 1) for z in rotor_heights]
   np.testing.assert_allclose(lifts, expected, rtol=1e-9)
   assert lifts[0] > 0.3 and np.all(np.diff(lifts) < 0)
 
@@ -251,6 +251,12 @@ def test_a_rolling_sphere_comes_to_rest_on_a_real_floor(conditions, rolls):
   physics.data.qvel[free.dofadr + 3] = -speed_m_s / (task.payload.size_m / 2)
   for _ in range(int(3.0 / physics.timestep())):
     physics.step()
+  payload_geom = int(physics.bind(task.payload.geom).element_id)
+  floor_contacts = [c for c in physics.data.contact
+                    if payload_geom in (c.geom1, c.geom2)]
+  assert len(floor_contacts) == 1
+  # MuJoCo's rolling friction needs the contact's 6 dimensions.
+  assert floor_contacts[0].dim == (4 if rolls else 6)
   speed = np.linalg.norm(physics.data.qvel[free.dofadr:free.dofadr + 2])
   if rolls:
     assert speed > 0.45  # Rolling without resistance keeps going.
@@ -304,7 +310,7 @@ def test_ideal_model_is_todays():
   np.testing.assert_array_equal(model.opt.wind, 0.0)
   assert np.all(model.geom_fluid[:, 0] == 0)  # No ellipsoid fluid model.
   payload = env.physics.bind(env.task.payload.geom)
-  assert payload.condim == 4
+  assert payload.condim == 4 and model.npair == 0
   for _ in range(20):
     env.step(np.array([5.0] * 4 + [0.5]))
   np.testing.assert_array_equal(env.physics.data.xfrc_applied, 0.0)
