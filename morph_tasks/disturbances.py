@@ -125,7 +125,6 @@ class WorldDisturbances:
     self._control_timestep_s = control_timestep_s
     self._bound_model = None
     self._wind = None
-    self._drawn = None
 
   def bind(self, physics, floor_height_m):
     """Reads the model's ids and nominal rotor gears once per compile."""
@@ -152,7 +151,6 @@ class WorldDisturbances:
   def initialize_episode(self, physics, drawn):
     """Sets the episode's air, rotors and wind; call after the poses."""
     model, data = physics.model.ptr, physics.data.ptr
-    self._drawn = drawn
     tau_s = drawn.rotor_time_constant_s
     if tau_s > 0 and not self._has_rotor_lag:
       raise ValueError(f'rotor_time_constant_s={tau_s!r} needs a vehicle '
