@@ -266,8 +266,9 @@ class MorphingQuadcopter(composer.Entity):
         at once; above 0, each rotor's thrust lags its command as a first
         order system with this time constant (MuJoCo actuator dynamics,
         `actuator_dynprm[:, 0]`, which a task may change per episode).
-      fluid_drag: every geom feels MuJoCo's ellipsoid fluid model (it acts
-        when the model's air density or viscosity is above 0).
+      fluid_drag: every geom but the rotor discs feels MuJoCo's ellipsoid
+        fluid model (it acts when the model's air density or viscosity is
+        above 0).
     """
     if rotor_time_constant_s < 0:
       raise ValueError(f'rotor_time_constant_s={rotor_time_constant_s!r} '
@@ -299,10 +300,14 @@ class MorphingQuadcopter(composer.Entity):
       body.add('geom', name=f'arm_{i}', type='capsule', size=(0.008,),
                fromto=(0, 0, 0.0, xy[0], xy[1], ROTOR_HEIGHT_M - 0.01),
                mass=ARM_MASS_KG, rgba=(0.2, 0.2, 0.2, 1))
+      # No fluid drag on the rotor disc: air flows through a spinning
+      # propeller, which is no solid plate; its drag is the task's rotor
+      # drag model.
       body.add('geom', name=f'rotor_{i}', type='cylinder',
                size=(ROTOR_RADIUS_M, 0.005),
                pos=(xy[0], xy[1], ROTOR_HEIGHT_M), mass=ROTOR_MASS_KG,
-               rgba=(0.6, 0.6, 0.65, 0.6))
+               rgba=(0.6, 0.6, 0.65, 0.6),
+               **({'fluidshape': 'none'} if fluid_drag else {}))
       self._thrust_sites.append(body.add(
           'site', name=f'thrust_{i}', pos=(xy[0], xy[1], ROTOR_HEIGHT_M),
           size=(0.01,)))

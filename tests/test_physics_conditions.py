@@ -107,6 +107,19 @@ def test_sphere_in_a_steady_wind_feels_its_drag():
   assert np.dot(force_n, wind) / (np.linalg.norm(force_n) * wind_m_s) > 0.999
 
 
+def test_fluid_model_on_vehicle_members_and_payload_not_rotor_discs():
+  env = _load('realistic')
+  model = env.physics.model
+  with_fluid = {model.geom(i).name for i in range(model.ngeom)
+                if model.geom_fluid[i, 0] > 0}
+  vehicle = {g.full_identifier for g in
+             env.task.vehicle.mjcf_model.find_all('geom')}
+  rotors = {name for name in vehicle if '/rotor_' in name}
+  assert len(rotors) == 4
+  assert with_fluid == (vehicle - rotors) | {
+      env.task.payload.geom.full_identifier}
+
+
 def _payload_free_joint(env):
   return mjcf.get_frame_freejoint(env.task.payload.mjcf_model)
 
