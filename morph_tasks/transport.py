@@ -39,6 +39,8 @@ EXIT_MAX_SPEED_M_S = 1.0
 # left the cage (m/s): 0.1 s of free fall, far more than a rattle in it.
 DROP_SPEED_M_S = 1.0
 VEHICLE_START_XY_M = (0.0, 0.0)
+# The payloads that roll on the floor, and so feel rolling friction.
+ROLLING_PAYLOAD_SHAPES = ('sphere', 'cylinder')
 _DIVERGENCE_WARNINGS = np.array([int(mujoco.mjtWarning.mjWARN_BADQACC),
                                  int(mujoco.mjtWarning.mjWARN_BADQPOS)])
 # Clearances are measured up to this; a larger one is reported as this.
@@ -96,7 +98,7 @@ class Transport(composer.Task):
     self._payload_floor_pair = None
     if c.payload_rolling_friction_m > 0:
       self._payload_floor_pair = self._arena.mjcf_model.contact.add(
-          'pair', geom1=self._payload.geom, geom2=self._arena.floor, condim=6)
+          'pair', geom1=self._payload.geom, geom2=self._arena.floor)
     # The model built now is then the first episode's, if the world is fixed.
     self._fit_payload_to_world()
     self._arena.add_free_entity(self._vehicle)
@@ -237,6 +239,10 @@ class Transport(composer.Task):
         friction=world.payload_friction)
     if self._payload_floor_pair is not None:
       rolling_m = self._conditions.payload_rolling_friction_m
+      # A box lies on a face and cannot roll: its four corner contacts skip
+      # the rolling dimensions, which would only cost solver time.
+      self._payload_floor_pair.condim = (
+          6 if world.payload_shape in ROLLING_PAYLOAD_SHAPES else 4)
       self._payload_floor_pair.friction = (
           world.payload_friction, world.payload_friction,
           self._conditions.payload_torsional_friction_m, rolling_m, rolling_m)

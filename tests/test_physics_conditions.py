@@ -282,6 +282,14 @@ def test_a_rolling_sphere_comes_to_rest_on_a_real_floor(conditions, rolls):
     assert travel < 0.8
 
 
+def test_a_box_on_the_floor_needs_no_rolling_friction():
+  env = _load('realistic', name='paper_box')
+  # A box lies on a face: its floor contacts keep 4 dimensions.
+  assert list(env.physics.model.pair_dim) == [4]
+  cylinder = _load('realistic', name='paper_cylinder')
+  assert list(cylinder.physics.model.pair_dim) == [6]
+
+
 # -- Determinism and the ideal world ---------------------------------------
 
 def _qpos_after_random_actions(conditions, seed, steps=40):
