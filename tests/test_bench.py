@@ -26,6 +26,8 @@ def test_bench_writes_its_report(tmp_path):
   assert report['cpu'] in os.sched_getaffinity(0)
   for section, key in (('raw', 'steps_per_s'), ('env', 'steps_per_s'),
                        ('env', 'ratio_to_raw'),
+                       ('env_realistic', 'steps_per_s'),
+                       ('env_realistic', 'step_time_to_ideal'),
                        ('mission', 'real_time_factor')):
     stats = report[section][key]
     assert stats['min'] <= stats['median'] <= stats['max']
@@ -39,6 +41,7 @@ def test_bench_writes_its_report(tmp_path):
   assert mission['split_s']['physics']['median'] > 0
   assert report['peak_rss_mb'] > 0
   assert 'env / raw' in completed.stdout
+  assert 'step time realistic / ideal' in completed.stdout
 
 
 def test_split_timer_counts_exclusive_time():

@@ -10,7 +10,10 @@ In one process pinned to one CPU it measures:
            perception cameras off (resets included), in physics steps per
            second, and its ratio to raw. Raw replays the same actions from the
            same start, resetting where the environment's episodes ended, so
-           both integrate the same kind of motion.
+           both integrate the same kind of motion. Under the ideal
+           conditions, then the same under the `realistic` preset, taking
+           turns each repetition, and the realistic step's time over the
+           ideal's.
   mission  a full scripted mission with vision: wall time, real-time factor
            (simulated s per wall s) and the split of wall time between
            physics, task hooks, observation updates, camera rendering,
@@ -122,7 +125,8 @@ def _disable_vision(env):
     obs.enabled = False
 
 
-def measure_env_and_raw(task_name, seed, control_steps, block_steps=100):
+def measure_env_and_raw(task_name, seed, control_steps, block_steps=100,
+                        conditions='ideal'):
   """The env with random actions (cameras off) and raw mj_step, interleaved.
 
   The env steps uniform random actions; an episode that ends is reset, and
@@ -133,7 +137,7 @@ def measure_env_and_raw(task_name, seed, control_steps, block_steps=100):
   shared machine hits both alike. Times are wall clock and this process's
   CPU time (which leaves out time the CPU spent on other processes).
   """
-  env = registry.load(task_name, seed=seed)
+  env = registry.load(task_name, seed=seed, conditions=conditions)
   _disable_vision(env)
   spec = env.action_spec()
   actions = np.random.RandomState(seed).uniform(
@@ -384,8 +388,11 @@ def run(task_name, seed, repetitions, control_steps, mission=True,
       machine=dict(platform=platform.platform(), cpus=os.cpu_count(),
                    mujoco_gl=os.environ.get('MUJOCO_GL'), **_versions()),
       command=' '.join(sys.argv), load_average_at_start=os.getloadavg())
-  runs = [measure_env_and_raw(task_name, seed, control_steps)
-          for _ in range(repetitions)]
+  runs, realistic_runs = [], []
+  for _ in range(repetitions):  # Ideal and realistic take turns.
+    runs.append(measure_env_and_raw(task_name, seed, control_steps))
+    realistic_runs.append(measure_env_and_raw(
+        task_name, seed, control_steps, conditions='realistic'))
   report['raw'] = dict(
       physics_steps=runs[0]['physics_steps'],
       timestep_s=runs[0]['timestep_s'],
@@ -401,6 +408,22 @@ def run(task_name, seed, repetitions, control_steps, mission=True,
       mean_reset_ms=summary(r['mean_reset_ms'] for r in runs),
       ratio_to_raw=summary(r['ratio'] for r in runs),
       ratio_to_raw_cpu=summary(r['ratio_cpu'] for r in runs))
+  # Step time under realistic conditions over the ideal one's, each
+  # repetition's pair (the same actions, the same seed).
+  report['env_realistic'] = dict(
+      conditions='realistic',
+      episodes_ended=[r['episodes_ended'] for r in realistic_runs],
+      steps_per_s=summary(r['env_steps_per_s'] for r in realistic_runs),
+      steps_per_cpu_s=summary(
+          r['env_steps_per_cpu_s'] for r in realistic_runs),
+      steps_per_s_without_resets=summary(
+          r['env_steps_per_s_without_resets'] for r in realistic_runs),
+      step_time_to_ideal=summary(
+          ideal['env_steps_per_s'] / realistic['env_steps_per_s']
+          for ideal, realistic in zip(runs, realistic_runs)),
+      step_time_to_ideal_cpu=summary(
+          ideal['env_steps_per_cpu_s'] / realistic['env_steps_per_cpu_s']
+          for ideal, realistic in zip(runs, realistic_runs)))
   report['peak_rss_mb_after_raw_and_env'] = peak_rss_mb()
 
   if mission:
@@ -459,6 +482,12 @@ def format_table(report):
   row('  mean reset', env['mean_reset_ms'], 'ms', digits=2)
   row('  env / raw (wall)', env['ratio_to_raw'], '', digits=3)
   row('  env / raw (CPU time)', env['ratio_to_raw_cpu'], '', digits=3)
+  realistic = report['env_realistic']
+  row('env, realistic conditions', realistic['steps_per_s'], 'steps/s')
+  row('  step time realistic / ideal', realistic['step_time_to_ideal'], '',
+      digits=3)
+  row('  the same in CPU time', realistic['step_time_to_ideal_cpu'], '',
+      digits=3)
   mission = report.get('mission')
   if mission:
     metrics = mission['metrics'] or {}
