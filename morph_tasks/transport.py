@@ -238,14 +238,13 @@ class Transport(composer.Task):
         mass_kg=world.payload_mass_kg,
         friction=world.payload_friction)
     if self._payload_floor_pair is not None:
-      rolling_m = self._conditions.payload_rolling_friction_m
+      c, friction = self._conditions, world.payload_friction
       # A box lies on a face and cannot roll: its four corner contacts skip
       # the rolling dimensions, which would only cost solver time.
-      self._payload_floor_pair.condim = (
-          6 if world.payload_shape in ROLLING_PAYLOAD_SHAPES else 4)
-      self._payload_floor_pair.friction = (
-          world.payload_friction, world.payload_friction,
-          self._conditions.payload_torsional_friction_m, rolling_m, rolling_m)
+      self._payload_floor_pair.set_attributes(
+          condim=6 if world.payload_shape in ROLLING_PAYLOAD_SHAPES else 4,
+          friction=(friction, friction, c.payload_torsional_friction_m,
+                    c.payload_rolling_friction_m, c.payload_rolling_friction_m))
 
   def initialize_episode(self, physics, random_state):
     # A fixed world is compiled once and skips `initialize_episode_mjcf`
@@ -280,11 +279,9 @@ class Transport(composer.Task):
         quaternion=(np.cos(half_yaw), 0.0, 0.0, np.sin(half_yaw)))
     self._payload.set_velocity(physics, velocity=np.zeros(3),
                                angular_velocity=np.zeros(3))
-    # The world's physics of this episode: the air, the rotors, the true
-    # vehicle against its data sheet.
-    self._disturbances.initialize_episode(physics, self._drawn_conditions)
-    self._calibration_error.initialize_episode(physics,
-                                               self._drawn_conditions)
+    # This episode's air and rotors, and the true vehicle (not its sheet).
+    self._disturbances.initialize_episode(physics, drawn)
+    self._calibration_error.initialize_episode(physics, drawn)
     self._progress = Progress()
     self._log = EpisodeLog()
     self._wall_touching = False
