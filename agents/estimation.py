@@ -1,0 +1,395 @@
+"""State estimation: an error-state Kalman filter on the IMU and the pose source.
+
+The vehicle knows its motion from two sources: the IMU (gyro and
+accelerometer, read every control step, fresh but biased) and the pose
+source (motion capture or visual-inertial odometry: position, velocity and
+attitude, noisy and `pose_latency_s` old when they arrive). The filter
+propagates the state with the IMU and corrects it with the pose, in the
+error-state form of PX4's EKF2 and RotorPy's estimators:
+
+- nominal state: position p and velocity v (world frame, at the IMU, the
+  point the pose source reports), attitude q (body -> world, w x y z), the
+  gyro's and the accelerometer's biases b_g and b_a (body frame), and the
+  external acceleration d (world frame): what pushes the vehicle besides
+  gravity and its rotors (wind, drag, a payload's weight, contact, model
+  error), per kilogram of the data sheet's mass;
+- error state, 18 numbers: dp, dv, dtheta (body frame), db_g, db_a, dd.
+
+Latency: the filter itself runs where the pose is, `pose_latency_s` behind
+(a whole number of control steps n, and the rest extrapolated). Each step it
+propagates one step with the IMU samples of that time, fuses the pose that
+has just arrived, and then re-propagates a copy to now with the last n IMU
+samples it keeps.
+
+External force: the accelerometer reads the specific force (thrust plus
+external force over the mass, plus its bias) and the agent knows the thrust
+it commanded, through the rotors' first-order lag of its data sheet; their
+difference measures d + R b_a, and d is a random walk in the filter.
+
+Its noises come from the sensors' data sheet (`DataSheet`). An exact pose
+source (all its noises and its latency zero, the ideal world) is passed
+through as it comes; the filter then still estimates the biases and the
+external force.
+
+Units: metres, seconds, kilograms, newtons, radians.
+"""
+
+import collections
+import copy
+import dataclasses
+import itertools
+import math
+
+import numpy as np
+
+GRAVITY_M_S2 = 9.81
+_OBS = 'quadcopter/'
+_GRAVITY = np.array([0.0, 0.0, -GRAVITY_M_S2])
+_E3 = np.array([0.0, 0.0, 1.0])
+# Slices of the error state.
+_P, _V, _TH, _BG, _BA, _D = (slice(3 * i, 3 * i + 3) for i in range(6))
+_N = 18
+
+
+@dataclasses.dataclass(frozen=True)
+class EstimatorTuning:
+  """What the filter assumes beyond the data sheet, in one place."""
+  # Floors under the data sheet's pose noises: a filter told that a sensor
+  # is perfect trusts it without bound, and rounding then upsets it.
+  min_position_noise_m: float = 1e-3
+  min_velocity_noise_m_s: float = 3e-3
+  min_attitude_noise_rad: float = 1e-3
+  # Per-sample noise of the IMU beyond its noise density: a reading is one
+  # instant of a control step, the IMU sits above the centre of mass and the
+  # members swing, all of which the data sheet does not cover.
+  accel_model_noise_m_s2: float = 0.3
+  gyro_model_noise_rad_s: float = 3e-3
+  # The turn-on biases are constant; a slow random walk (this fraction of
+  # the data sheet's bias per sqrt(s)) keeps the filter listening. A bias
+  # the data sheet says is zero is not estimated.
+  bias_walk_fraction_per_rt_s: float = 0.05
+  # The external acceleration: a random walk of this density, measured each
+  # step to within `external_accel_noise_m_s2` (thrust noise, rotor-lag
+  # error, the IMU's lever arm). Together they set how fast the estimate
+  # follows a gust: about sqrt(walk^2 / (noise^2 dt)) = 7 rad/s.
+  external_accel_walk_m_s2_rt_s: float = 0.3
+  external_accel_noise_m_s2: float = 0.3
+  initial_external_accel_m_s2: float = 3.0
+
+
+@dataclasses.dataclass(frozen=True)
+class VehicleState:
+  """What the agent believes of its own motion now (world frame unless said).
+
+  `covariance` is the 18 x 18 covariance of the error state
+  (position, velocity, attitude in the body frame, gyro bias, accelerometer
+  bias, external acceleration).
+  """
+  time_s: float
+  position: np.ndarray
+  velocity: np.ndarray
+  quaternion: np.ndarray  # Body -> world, (w, x, y, z).
+  body_rates: np.ndarray  # rad/s, the gyro less its estimated bias.
+  gyro_bias_rad_s: np.ndarray
+  accel_bias_m_s2: np.ndarray
+  external_accel_m_s2: np.ndarray
+  external_force_n: np.ndarray
+  covariance: np.ndarray
+
+  @property
+  def position_std_m(self):
+    return np.sqrt(np.diag(self.covariance)[_P])
+
+  @property
+  def velocity_std_m_s(self):
+    return np.sqrt(np.diag(self.covariance)[_V])
+
+  @property
+  def attitude_std_rad(self):
+    return np.sqrt(np.diag(self.covariance)[_TH])
+
+  @property
+  def external_accel_std_m_s2(self):
+    return np.sqrt(np.diag(self.covariance)[_D])
+
+
+@dataclasses.dataclass
+class _Nominal:
+  position: np.ndarray
+  velocity: np.ndarray
+  quaternion: np.ndarray
+  gyro_bias: np.ndarray
+  accel_bias: np.ndarray
+  external_accel: np.ndarray
+
+
+@dataclasses.dataclass(frozen=True)
+class _ImuSample:
+  gyro: np.ndarray
+  accel: np.ndarray
+  thrust_n: float  # The rotors' modelled collective thrust at this instant.
+
+
+class StateEstimator:
+  """Fuses the IMU and the delayed pose source; see the module docstring.
+
+      estimator = StateEstimator(calibration, data_sheet, 0.02)
+      state = estimator.step(timestep.observation, last_rotor_forces_n)
+  """
+
+  def __init__(self, calibration, data_sheet, control_timestep_s,
+               tuning=EstimatorTuning()):
+    if not control_timestep_s > 0.0:
+      raise ValueError(f'control_timestep_s={control_timestep_s!r} must be '
+                       'a positive number of seconds')
+    t = tuning
+    ds = data_sheet
+    dt = float(control_timestep_s)
+    self._dt = dt
+    self._mass_kg = float(calibration.mass_kg)
+    latency_s = float(ds.pose_latency_s)
+    self._lag_steps = int(math.floor(latency_s / dt + 1e-9))
+    # The pose is this much older than the filter's own time.
+    self._lag_rest_s = max(latency_s - self._lag_steps * dt, 0.0)
+    self._exact_pose = not any((ds.position_noise_m, ds.position_bias_m,
+                                ds.velocity_noise_m_s, ds.attitude_noise_deg,
+                                latency_s))
+    tau_s = float(ds.rotor_time_constant_s)
+    # The rotors' force after one step of a held command: f' = u + (f - u) a.
+    self._rotor_decay = math.exp(-dt / tau_s) if tau_s > 0.0 else 0.0
+
+    # Pose measurement noise: white noise and, for the position, the pose
+    # source's slowly wandering bias, which no filter can tell from motion.
+    position_var = max(ds.position_noise_m ** 2 + ds.position_bias_m ** 2,
+                       t.min_position_noise_m ** 2)
+    velocity_var = max(ds.velocity_noise_m_s, t.min_velocity_noise_m_s) ** 2
+    attitude_var = max(math.radians(ds.attitude_noise_deg),
+                       t.min_attitude_noise_rad) ** 2
+    self._measurement_var = np.concatenate([
+        np.full(3, position_var), np.full(3, velocity_var),
+        np.full(3, attitude_var), np.full(3, t.external_accel_noise_m_s2 ** 2)])
+
+    # Process noise per step. A sample's white noise is the density over
+    # sqrt(dt) (the reading stands for its whole control step).
+    accel_sample = math.hypot(ds.accel_noise_density_m_s2_rthz / math.sqrt(dt),
+                              t.accel_model_noise_m_s2)
+    gyro_sample = math.hypot(ds.gyro_noise_density_rad_s_rthz / math.sqrt(dt),
+                             t.gyro_model_noise_rad_s)
+    gyro_bias, accel_bias = ds.gyro_bias_rad_s, ds.accel_bias_m_s2
+    walk = t.bias_walk_fraction_per_rt_s
+    self._process_var = np.concatenate([
+        np.full(3, (0.5 * accel_sample * dt * dt) ** 2),
+        np.full(3, (accel_sample * dt) ** 2),
+        np.full(3, (gyro_sample * dt) ** 2),
+        np.full(3, (walk * gyro_bias) ** 2 * dt),
+        np.full(3, (walk * accel_bias) ** 2 * dt),
+        np.full(3, t.external_accel_walk_m_s2_rt_s ** 2 * dt)])
+    self._initial_var = np.concatenate([
+        np.full(3, position_var), np.full(3, velocity_var),
+        np.full(3, attitude_var), np.full(3, gyro_bias ** 2),
+        np.full(3, accel_bias ** 2),
+        np.full(3, t.initial_external_accel_m_s2 ** 2)])
+    # The error-state transition and the measurement matrix; the blocks that
+    # change with the state are filled in each step.
+    self._phi = np.eye(_N)
+    self._phi[_P, _V] = np.eye(3) * dt
+    self._phi[_TH, _BG] = -np.eye(3) * dt
+    tau = self._lag_rest_s
+    self._h = np.zeros((12, _N))
+    self._h[0:3, _P] = np.eye(3)
+    self._h[0:3, _V] = -np.eye(3) * tau
+    self._h[3:6, _V] = np.eye(3)
+    self._h[6:9, _TH] = np.eye(3)
+    self._h[6:9, _BG] = np.eye(3) * tau
+    self._h[9:12, _D] = np.eye(3)
+    self.reset()
+
+  @property
+  def lag_steps(self):
+    """Whole control steps the filter runs behind now (the pose's latency)."""
+    return self._lag_steps
+
+  @property
+  def exact_pose(self):
+    """True when the data sheet's pose source is exact and immediate."""
+    return self._exact_pose
+
+  def reset(self):
+    self._nominal = None  # The filter's state, at the pose's time.
+    self._covariance = None
+    # IMU samples from the filter's time to now.
+    self._samples = collections.deque(maxlen=self._lag_steps + 2)
+    self._thrust_n = 0.0
+    self.state = None
+
+  def step(self, observation, rotor_forces_n):
+    """Fuses one control step's observations; returns the `VehicleState`.
+
+    Args:
+      observation: the time step's observation dict (the 'quadcopter/'
+        pose, gyro and accelerometer readings, 'mission_time').
+      rotor_forces_n: the four rotor forces commanded at the previous step,
+        which have driven the rotors since (zeros at the first step).
+    """
+    time_s = float(observation['mission_time'][0])
+    position = np.array(observation[_OBS + 'position'], float)
+    velocity = np.array(observation[_OBS + 'linear_velocity'], float)
+    quaternion = _normalized(np.array(observation[_OBS + 'orientation'],
+                                      float))
+    gyro = np.array(observation[_OBS + 'gyro'], float)
+    accel = np.array(observation[_OBS + 'accelerometer'], float)
+    command_n = float(np.sum(rotor_forces_n))
+    self._thrust_n = command_n + (self._thrust_n - command_n) * self._rotor_decay
+    self._samples.append(_ImuSample(gyro, accel, self._thrust_n))
+
+    if self._nominal is None:
+      # At rest on the floor: start from the pose, biases and force unknown.
+      self._nominal = _Nominal(position, velocity, quaternion, np.zeros(3),
+                               np.zeros(3), np.zeros(3))
+      self._covariance = np.diag(self._initial_var)
+    elif len(self._samples) > self._lag_steps + 1:
+      # Bring the filter to the time of the pose that has just arrived.
+      first = self._samples.popleft()
+      self._predict(self._nominal, first, self._samples[0], self._covariance)
+    self._update(position, velocity, quaternion, self._samples[0])
+
+    # And from there to now, the state alone: the covariance ahead of the
+    # filter grows by the process noise of the steps in between.
+    nominal = copy.copy(self._nominal)
+    for before, after in itertools.pairwise(self._samples):
+      self._predict(nominal, before, after)
+    covariance = self._covariance.copy()
+    covariance[np.diag_indices(_N)] += (len(self._samples) - 1) * (
+        self._process_var)
+    if self._exact_pose:
+      nominal.position, nominal.velocity = position, velocity
+      nominal.quaternion = quaternion
+    self.state = VehicleState(
+        time_s=time_s, position=nominal.position, velocity=nominal.velocity,
+        quaternion=nominal.quaternion, body_rates=gyro - nominal.gyro_bias,
+        gyro_bias_rad_s=nominal.gyro_bias,
+        accel_bias_m_s2=nominal.accel_bias,
+        external_accel_m_s2=nominal.external_accel,
+        external_force_n=self._mass_kg * nominal.external_accel,
+        covariance=covariance)
+    return self.state
+
+  # -- The filter ------------------------------------------------------------
+
+  def _predict(self, nominal, before, after, covariance=None):
+    """One control step with the IMU samples at its ends.
+
+    Replaces `nominal`'s fields (never writes into their arrays, so a
+    shallow copy is a copy) and, if given, propagates `covariance` in place.
+    """
+    dt = self._dt
+    rates = 0.5 * (before.gyro + after.gyro) - nominal.gyro_bias
+    specific = 0.5 * (before.accel + after.accel) - nominal.accel_bias
+    rotation = _rotation(nominal.quaternion)
+    step_rotation = _quat_exp(rates * dt)
+    quaternion = _normalized(_quat_multiply(nominal.quaternion, step_rotation))
+    mean_rotation = 0.5 * (rotation + _rotation(quaternion))
+    accel = mean_rotation @ specific + _GRAVITY
+    nominal.position = nominal.position + nominal.velocity * dt + (
+        0.5 * dt * dt) * accel
+    nominal.velocity = nominal.velocity + accel * dt
+    nominal.quaternion = quaternion
+    if covariance is None:
+      return
+    phi = self._phi  # The constant blocks are set once, in __init__.
+    rotated_skew = mean_rotation @ _skew(specific)
+    phi[_P, _TH] = -0.5 * dt * dt * rotated_skew
+    phi[_P, _BA] = -0.5 * dt * dt * mean_rotation
+    phi[_V, _TH] = -dt * rotated_skew
+    phi[_V, _BA] = -dt * mean_rotation
+    phi[_TH, _TH] = _rotation(step_rotation).T
+    covariance[:] = phi @ covariance @ phi.T
+    covariance[np.diag_indices(_N)] += self._process_var
+
+  def _update(self, position, velocity, quaternion, sample):
+    """Fuses the pose (of `_lag_rest_s` before the filter's time) and the
+    external acceleration the IMU and the thrust imply."""
+    x = self._nominal
+    tau = self._lag_rest_s
+    rotation = _rotation(x.quaternion)
+    rates = sample.gyro - x.gyro_bias
+    accel = rotation @ (sample.accel - x.accel_bias) + _GRAVITY
+    predicted_quaternion = _quat_multiply(x.quaternion, _quat_exp(-rates * tau))
+    # The accelerometer reads (thrust + external) / m + b_a in the body.
+    external = rotation @ (sample.accel - _E3 * (sample.thrust_n
+                                                 / self._mass_kg))
+    residual = np.concatenate([
+        position - (x.position - x.velocity * tau),
+        velocity - (x.velocity - accel * tau),
+        _quat_log(_quat_multiply(_quat_conjugate(predicted_quaternion),
+                                 quaternion)),
+        external - (x.external_accel + rotation @ x.accel_bias)])
+    h = self._h  # The constant blocks are set once, in __init__.
+    h[9:12, _BA] = rotation
+    p = self._covariance
+    ph = p @ h.T
+    innovation = h @ ph
+    innovation[np.diag_indices(12)] += self._measurement_var
+    gain = np.linalg.solve(innovation, ph.T).T
+    correction = gain @ residual
+    p -= gain @ ph.T
+    # Rounding must not make it lose its symmetry.
+    p[:] = 0.5 * (p + p.T)
+    x.position = x.position + correction[_P]
+    x.velocity = x.velocity + correction[_V]
+    x.quaternion = _normalized(_quat_multiply(x.quaternion,
+                                              _quat_exp(correction[_TH])))
+    x.gyro_bias = x.gyro_bias + correction[_BG]
+    x.accel_bias = x.accel_bias + correction[_BA]
+    x.external_accel = x.external_accel + correction[_D]
+
+
+# -- Rotations (quaternions w, x, y, z; rotation vectors in radians) ----------
+
+
+def _skew(v):
+  x, y, z = v
+  return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def _normalized(q):
+  return q / np.linalg.norm(q)
+
+
+def _quat_multiply(a, b):
+  w1, x1, y1, z1 = a
+  w2, x2, y2, z2 = b
+  return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+                   w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                   w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+                   w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+
+
+def _quat_conjugate(q):
+  return np.array([q[0], -q[1], -q[2], -q[3]])
+
+
+def _quat_exp(rotation_vector):
+  angle = float(np.linalg.norm(rotation_vector))
+  if angle < 1e-12:
+    return np.array([1.0, *(0.5 * rotation_vector)])
+  axis = rotation_vector / angle
+  return np.array([math.cos(angle / 2), *(math.sin(angle / 2) * axis)])
+
+
+def _quat_log(q):
+  """The rotation vector of a unit quaternion, the shorter way round."""
+  if q[0] < 0.0:
+    q = -q
+  sine = float(np.linalg.norm(q[1:]))
+  if sine < 1e-12:
+    return 2.0 * q[1:]
+  return q[1:] * (2.0 * math.atan2(sine, q[0]) / sine)
+
+
+def _rotation(q):
+  w, x, y, z = q
+  return np.array([
+      [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+      [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+      [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
