@@ -77,6 +77,14 @@ class FlightGains:
   max_yaw_rate_rad_s: float = 1.0
   # Share (0 to 1) of the reference's tilt rate fed forward.
   rate_feedforward: float = 1.0
+  # Share (0 to 1) of the estimated horizontal external acceleration (wind,
+  # drag, model error) cancelled by feed-forward, a disturbance observer:
+  # the PID then holds the reference against a steady push without the
+  # standing error of kp_xy alone or the slow build-up of its integrator.
+  disturbance_feedforward: float = 1.0
+  # The feed-forward asks for at most this much acceleration: an estimate
+  # gone wrong must not tip the vehicle over.
+  max_disturbance_feedforward_m_s2: float = 3.0
   # When the rotors cannot give the roll and pitch torques at the commanded
   # thrust, the mixer may move the thrust by this fraction to make room.
   thrust_shift_fraction: float = 0.25
@@ -102,6 +110,37 @@ class FlightGains:
   # than this: the error will be gone without them (a step, a take-off),
   # whereas an unknown load leaves a standing error.
   max_integrating_closing_speed_m_s: float = 0.2
+  # The attitude gains above suit rotors whose thrust lags by up to this
+  # time constant; `for_rotor_lag` slows the loops for slower ones.
+  design_rotor_time_constant_s: float = 0.08
+
+  def for_rotor_lag(self, rotor_time_constant_s):
+    """These gains, slowed for rotors of this first-order time constant.
+
+    A rotor lag tau costs the attitude loop a phase of atan(w tau) at its
+    crossover w (about kd), so beyond the design lag the attitude
+    bandwidth is scaled by s = design / tau (kd by s, kp by s^2, ki by
+    s^3, which keeps the damping ratio), and the position loop, which must
+    stay well below it, by sqrt(s).
+    """
+    if not 0.0 <= rotor_time_constant_s < math.inf:
+      raise ValueError(f'rotor_time_constant_s={rotor_time_constant_s!r} '
+                       'must be a non-negative number of seconds')
+    if rotor_time_constant_s <= self.design_rotor_time_constant_s:
+      return self
+    s = self.design_rotor_time_constant_s / rotor_time_constant_s
+    r = math.sqrt(s)
+    return dataclasses.replace(
+        self,
+        kp_roll=self.kp_roll * s * s, ki_roll=self.ki_roll * s ** 3,
+        kd_roll=self.kd_roll * s,
+        kp_pitch=self.kp_pitch * s * s, ki_pitch=self.ki_pitch * s ** 3,
+        kd_pitch=self.kd_pitch * s,
+        kp_yaw=self.kp_yaw * s * s, ki_yaw=self.ki_yaw * s ** 3,
+        kd_yaw=self.kd_yaw * s,
+        kp_xy=self.kp_xy * r * r, ki_xy=self.ki_xy * r ** 3,
+        kd_xy=self.kd_xy * r,
+        kp_z=self.kp_z * r * r, ki_z=self.ki_z * r ** 3, kd_z=self.kd_z * r)
 
 
 @dataclasses.dataclass
@@ -246,7 +285,8 @@ class FlightController:
     self.saturated = False
 
   def __call__(self, position, velocity, quaternion, body_rates, reference,
-               dt_s, extra_mass_kg=0.0, integrate=True):
+               dt_s, extra_mass_kg=0.0, integrate=True,
+               external_accel_m_s2=(0.0, 0.0, 0.0)):
     """Rotor thrusts (N, front-left, back-left, back-right, front-right).
 
     Args:
@@ -260,6 +300,10 @@ class FlightController:
         (a payload); the altitude integrator absorbs any error in it.
       integrate: False holds the integrators, e.g. while the members push on
         the floor or a payload and the errors say nothing about the flight.
+      external_accel_m_s2: the estimated external acceleration (world frame,
+        m/s^2 per kilogram of the vehicle's mass); its horizontal part is
+        cancelled by feed-forward (the vertical one is the altitude
+        integrator's, which also carries a payload's weight).
 
     Returns:
       (4,) array of rotor forces within [0, max_thrust_n].
@@ -287,9 +331,13 @@ class FlightController:
     # Lateral: PID to an acceleration, limited in size and in tilt.
     ex, ey = rx - px, ry - py
     ex_p, ey_p = _clip_norm(ex, ey, g.max_position_error_xy_m)
-    ax = (g.kp_xy * ex_p + g.kd_xy * (rvx - vx) + rax
+    dx, dy = _clip_norm(
+        -g.disturbance_feedforward * float(external_accel_m_s2[0]),
+        -g.disturbance_feedforward * float(external_accel_m_s2[1]),
+        g.max_disturbance_feedforward_m_s2)
+    ax = (g.kp_xy * ex_p + g.kd_xy * (rvx - vx) + rax + dx
           + _clip(g.ki_xy * integral[1], g.max_integrator_xy_m_s2))
-    ay = (g.kp_xy * ey_p + g.kd_xy * (rvy - vy) + ray
+    ay = (g.kp_xy * ey_p + g.kd_xy * (rvy - vy) + ray + dy
           + _clip(g.ki_xy * integral[2], g.max_integrator_xy_m_s2))
     lift = GRAVITY_M_S2 + az
     max_lateral = min(g.max_lateral_accel_m_s2,

@@ -49,6 +49,8 @@ _E3 = np.array([0.0, 0.0, 1.0])
 # Slices of the error state.
 _P, _V, _TH, _BG, _BA, _D = (slice(3 * i, 3 * i + 3) for i in range(6))
 _N = 18
+# How far back `past_state` reaches: the data sheet's longest camera latency.
+MAX_HISTORY_S = 0.5
 
 
 @dataclasses.dataclass(frozen=True)
@@ -202,6 +204,7 @@ class StateEstimator:
     self._h[6:9, _TH] = np.eye(3)
     self._h[6:9, _BG] = np.eye(3) * tau
     self._h[9:12, _D] = np.eye(3)
+    self._history_steps = int(math.ceil(MAX_HISTORY_S / dt))
     self.reset()
 
   @property
@@ -220,7 +223,18 @@ class StateEstimator:
     # IMU samples from the filter's time to now.
     self._samples = collections.deque(maxlen=self._lag_steps + 2)
     self._thrust_n = 0.0
+    self._history = collections.deque(maxlen=self._history_steps + 1)
     self.state = None
+
+  def past_state(self, age_s):
+    """The state of `age_s` ago (to the nearest step; the oldest kept is
+    `MAX_HISTORY_S` old), e.g. where a camera was when it took a frame."""
+    if not 0.0 <= age_s <= MAX_HISTORY_S:
+      raise ValueError(f'age_s={age_s!r} must be within [0, {MAX_HISTORY_S}] s')
+    if not self._history:
+      raise ValueError('past_state before the first step')
+    steps = min(int(round(age_s / self._dt)), len(self._history) - 1)
+    return self._history[-1 - steps]
 
   def step(self, observation, rotor_forces_n):
     """Fuses one control step's observations; returns the `VehicleState`.
@@ -272,6 +286,7 @@ class StateEstimator:
         external_accel_m_s2=nominal.external_accel,
         external_force_n=self._mass_kg * nominal.external_accel,
         covariance=covariance)
+    self._history.append(self.state)
     return self.state
 
   # -- The filter ------------------------------------------------------------

@@ -1,8 +1,11 @@
-"""The scripted agent: cameras -> perception -> planner -> PID -> rotors.
+"""The scripted agent: IMU and pose -> estimator; cameras -> perception ->
+planner -> PID -> rotors.
 
 It sees the world only through the time step's observations, its own
-calibration (the vehicle's data sheet) and the mission brief (SPEC.md
-section 5). It runs in any dm_env loop:
+calibration (the vehicle's data sheet), its sensors' data sheet and the
+mission brief (SPEC.md section 5). Control and perception read the state
+estimator's belief, never a raw pose observation. It runs in any dm_env
+loop:
 
     agent = ScriptedAgent.for_env(env)
     timestep = env.reset()
@@ -13,6 +16,7 @@ section 5). It runs in any dm_env loop:
 import numpy as np
 
 from agents import control
+from agents import estimation
 from agents import perception
 from agents import planner as planner_lib
 
@@ -23,26 +27,40 @@ GRAVITY_M_S2 = 9.81
 class ScriptedAgent:
   """The paper's system: vision, phase-wise planner, force-checked grasp, PID."""
 
-  def __init__(self, calibration, control_timestep_s,
+  def __init__(self, calibration, data_sheet, control_timestep_s,
                planner_parameters=planner_lib.PlannerParameters(),
-               gains=control.FlightGains()):
+               gains=control.FlightGains(),
+               estimator_tuning=estimation.EstimatorTuning()):
     self._calibration = calibration
     self._dt_s = control_timestep_s
+    self._camera_latency_s = float(data_sheet.camera_latency_s)
     self.planner = planner_lib.MissionPlanner(calibration, planner_parameters)
-    self.controller = control.FlightController(calibration, gains)
+    # Slower rotors than the gains were made for get slower loops.
+    self.controller = control.FlightController(
+        calibration, gains.for_rotor_lag(data_sheet.rotor_time_constant_s))
+    self.estimator = estimation.StateEstimator(
+        calibration, data_sheet, control_timestep_s, estimator_tuning)
     self.reset()
 
   @classmethod
   def for_env(cls, env, **kwargs):
-    """An agent for a morph_tasks environment, with the vehicle's calibration.
+    """An agent for a morph_tasks environment, with the vehicle's calibration
+    and its sensors' data sheet.
 
     The mission brief arrives with the first time step of each episode.
     """
-    return cls(env.task.calibration, env.control_timestep(), **kwargs)
+    return cls(env.task.calibration, env.task.sensor_data_sheet,
+               env.control_timestep(), **kwargs)
 
   def reset(self):
     self.planner.reset()
     self.controller.reset()
+    self.estimator.reset()
+    self.state = None  # The estimator's `VehicleState`.
+    self._rotor_forces_n = np.zeros(4)  # Commanded at the last step.
+    # The external acceleration fed forward: held while the members touch
+    # something other than a payload they carry, whose push is no wind.
+    self._disturbance_m_s2 = np.zeros(3)
     self._started = False
     self._last_down_frame = None
     self._last_front_frame = None
@@ -83,14 +101,19 @@ class ScriptedAgent:
   def step(self, timestep):
     obs = timestep.observation
     time_s = float(np.asarray(obs['mission_time']).ravel()[0])
-    position = np.asarray(obs[_OBS + 'position'], float)
-    quaternion = np.asarray(obs[_OBS + 'orientation'], float)
     if timestep.first() or not self._started:
       self.reset()
-      self.planner.start(time_s, position,
+    state = self.estimator.step(obs, self._rotor_forces_n)
+    self.state = state
+    if not self._started:
+      self.planner.start(time_s, state.position,
                          planner_lib.MissionBrief.from_observation(
                              obs['mission_brief']))
       self._started = True
+    # The cameras' frames are older than the state: look from where the
+    # vehicle was when they were taken.
+    seen_from = self.estimator.past_state(self._camera_latency_s)
+    position, quaternion = seen_from.position, seen_from.quaternion
 
     payload_estimate = passage_estimate = None
     if self.planner.wants_down_camera():
@@ -108,20 +131,35 @@ class ScriptedAgent:
     phase_before, grasp_before = self.planner.phase, self.planner.grasp.status
     self.morph_command_rad = self.planner.step(
         time_s, payload_estimate, passage_estimate, tip_forces)
-    state = self.planner.reference(time_s)
-    self.reference = state
+    self.reference = self.planner.reference(time_s)
     self._handle_load_change(phase_before, grasp_before)
 
     if self.planner.phase == 'landed':
+      self._rotor_forces_n = np.zeros(4)
       return np.zeros(5)
+    if self._free_of_contact(tip_forces):
+      self._disturbance_m_s2 = state.external_accel_m_s2
+    reference = self.reference
     thrusts = self.controller(
-        position, np.asarray(obs[_OBS + 'linear_velocity'], float), quaternion,
-        np.asarray(obs[_OBS + 'gyro'], float),
-        control.Reference(position=state.position, velocity=state.velocity,
-                          acceleration=state.acceleration,
-                          yaw_rad=state.yaw_rad),
-        self._dt_s)
+        state.position, state.velocity, state.quaternion, state.body_rates,
+        control.Reference(position=reference.position,
+                          velocity=reference.velocity,
+                          acceleration=reference.acceleration,
+                          yaw_rad=reference.yaw_rad),
+        self._dt_s, external_accel_m_s2=self._disturbance_m_s2)
+    self._rotor_forces_n = thrusts
     return np.append(thrusts, self.morph_command_rad)
+
+  def _free_of_contact(self, tip_forces):
+    """Whether what pushes the vehicle now is the air and its own load.
+
+    A carried payload is part of the vehicle; the floor, or a payload being
+    grasped or let go, is not.
+    """
+    if self.planner.grasp.status == 'holding':
+      return self.planner.phase not in ('grasp', 'lift')
+    threshold = self.planner.grasp.parameters.contact_threshold_n
+    return bool(np.max(tip_forces) <= threshold)
 
   def _handle_load_change(self, phase_before, grasp_before):
     """Keeps the altitude loop from leaping when the payload is let go.
