@@ -14,6 +14,7 @@ from dm_control import mjcf
 
 import morph_tasks
 from agents import control
+from agents import estimation
 
 GRAVITY_M_S2 = control.GRAVITY_M_S2
 HOVER_HEIGHT_M = 1.0
@@ -440,3 +441,89 @@ class TestClosedLoop:
       return 1.8 if 0.5 <= t_s < 2.5 else 0.0
     flight = _fly(env, _hold((0.0, 0.0, HOVER_HEIGHT_M)), 4.0, morph_fn=morph)
     assert _errors(flight).max() < 0.02
+
+
+# -- Disturbance rejection: the estimator's external force fed forward -------
+
+
+def _fly_estimated(env, reference, duration_s, side_force_n, force_on_s,
+                   gains=control.FlightGains()):
+  """Hovers on the state estimator's belief while the test pushes the hub.
+
+  The push is the world's, applied by the test to the vehicle's body
+  (`xfrc_applied`); the agent only sees what it does to the IMU and pose.
+  Returns times and the hub's true positions.
+  """
+  timestep = env.reset()
+  physics = env.physics
+  calibration = env.task.calibration
+  vehicle = env.task.vehicle
+  vehicle.set_pose(physics, position=reference.position,
+                   quaternion=(1.0, 0.0, 0.0, 0.0))
+  hover_n = np.full(4, calibration.mass_kg * GRAVITY_M_S2 / 4)
+  timestep = env.step(np.append(hover_n, 0.0))
+  hub = physics.bind(vehicle.body)
+  dt_s = env.control_timestep()
+  estimator = estimation.StateEstimator(
+      calibration, env.task.sensor_data_sheet, dt_s)
+  controller = control.FlightController(calibration, gains)
+  forces, times, positions = hover_n, [], []
+  for k in range(int(round(duration_s / dt_s))):
+    state = estimator.step(timestep.observation, forces)
+    forces = controller(state.position, state.velocity, state.quaternion,
+                        state.body_rates, reference, dt_s,
+                        external_accel_m_s2=state.external_accel_m_s2)
+    push = np.asarray(side_force_n) if k * dt_s >= force_on_s else np.zeros(3)
+    physics.data.xfrc_applied[hub.element_id, :3] = push
+    timestep = env.step(np.append(forces, 0.0))
+    times.append((k + 1) * dt_s)
+    positions.append(hub.xpos.copy())
+  physics.data.xfrc_applied[hub.element_id] = 0.0
+  return np.array(times), np.array(positions)
+
+
+class TestDisturbanceRejection:
+  """The issue's case: a steady side force of 1.5 N held within a few cm."""
+
+  SIDE_FORCE_N = (0.0, 1.5, 0.0)
+
+  @pytest.mark.parametrize('feedforward', [1.0, 0.0])
+  def test_hover_against_a_steady_side_force(self, env, feedforward):
+    reference = control.Reference((0.0, 0.0, HOVER_HEIGHT_M))
+    times, positions = _fly_estimated(
+        env, reference, 8.0, self.SIDE_FORCE_N, force_on_s=1.0,
+        gains=control.FlightGains(disturbance_feedforward=feedforward))
+    errors = np.linalg.norm(positions - reference.position, axis=1)
+    held = errors[times >= 4.0]
+    if feedforward:
+      assert errors.max() < 0.05  # The first push, before the estimate.
+      assert held.max() < 0.01
+    else:
+      # kp_xy alone: about 0.84 m/s^2 / 8 /s^2 = 10 cm, and its integrator
+      # takes tens of seconds.
+      assert held.min() > 0.07
+
+
+class TestGainsForRotorLag:
+
+  def test_design_lag_and_faster_keep_the_gains(self):
+    gains = control.FlightGains()
+    assert gains.for_rotor_lag(0.0) is gains
+    assert gains.for_rotor_lag(gains.design_rotor_time_constant_s) is gains
+
+  def test_slower_rotors_get_slower_loops_with_the_same_damping(self):
+    gains = control.FlightGains()
+    slow = gains.for_rotor_lag(2 * gains.design_rotor_time_constant_s)
+    assert slow.kd_roll == pytest.approx(gains.kd_roll / 2)
+    assert slow.kp_roll == pytest.approx(gains.kp_roll / 4)
+    # Damping ratio kd / (2 sqrt(kp)) unchanged, in both loops.
+    for kp, kd in (('kp_pitch', 'kd_pitch'), ('kp_xy', 'kd_xy'),
+                   ('kp_z', 'kd_z')):
+      assert getattr(slow, kd) / np.sqrt(getattr(slow, kp)) == pytest.approx(
+          getattr(gains, kd) / np.sqrt(getattr(gains, kp)))
+    assert slow.kp_xy < gains.kp_xy
+    assert slow.max_tilt_rad == gains.max_tilt_rad
+
+  def test_bad_lag(self):
+    with pytest.raises(ValueError, match='rotor_time_constant_s'):
+      control.FlightGains().for_rotor_lag(-0.1)

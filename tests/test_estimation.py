@@ -12,6 +12,8 @@ import math
 import numpy as np
 import pytest
 
+import morph_tasks
+from agents import ScriptedAgent
 from agents import estimation
 from entities import quadcopter
 from morph_tasks import conditions
@@ -259,3 +261,21 @@ class TestNoisyDelayedPose:
     half = next(r['t'] for r in rows
                 if r['t'] >= 10.0 and r['state'].external_force_n[0] > 0.75)
     assert half - 10.0 < 0.5
+
+
+class TestTheAgentsEstimator:
+
+  @pytest.mark.parametrize('preset, exact, lag_steps', [
+      ('ideal', True, 0), ('realistic', False, 1), ('harsh', False, 2)])
+  def test_built_from_the_tasks_data_sheet(self, preset, exact, lag_steps):
+    env = morph_tasks.load('paper_box', seed=0, conditions=preset)
+    agent = ScriptedAgent.for_env(env)
+    assert agent.estimator.exact_pose == exact
+    assert agent.estimator.lag_steps == lag_steps
+    timestep = env.reset()
+    agent.step(timestep)
+    # Control and perception get the estimator's belief of the standing
+    # vehicle.
+    np.testing.assert_allclose(agent.state.position,
+                               timestep.observation[_OBS + 'position'],
+                               atol=0.0 if exact else 0.2)
