@@ -156,6 +156,8 @@ class StateEstimator:
     self._exact_pose = not any((ds.position_noise_m, ds.position_bias_m,
                                 ds.velocity_noise_m_s, ds.attitude_noise_deg,
                                 latency_s))
+    self._force_only = self._exact_pose and not (ds.gyro_bias_rad_s
+                                                 or ds.accel_bias_m_s2)
     tau_s = float(ds.rotor_time_constant_s)
     # The rotors' force after one step of a held command: f' = u + (f - u) a.
     self._rotor_decay = math.exp(-dt / tau_s) if tau_s > 0.0 else 0.0
@@ -204,6 +206,10 @@ class StateEstimator:
     self._h[6:9, _TH] = np.eye(3)
     self._h[6:9, _BG] = np.eye(3) * tau
     self._h[9:12, _D] = np.eye(3)
+    # An exact pose's covariance: the floors, and the external acceleration's
+    # block (a unit here) scaled by its variance each step.
+    self._exact_covariance = np.diag(self._initial_var)
+    self._exact_covariance[_D, _D] = np.eye(3)
     self._history_steps = int(math.ceil(MAX_HISTORY_S / dt))
     self.reset()
 
@@ -222,6 +228,7 @@ class StateEstimator:
     self._covariance = None
     # IMU samples from the filter's time to now.
     self._samples = collections.deque(maxlen=self._lag_steps + 2)
+    self._force_var = None  # Of the external acceleration, if force-only.
     self._thrust_n = 0.0
     self._history = collections.deque(maxlen=self._history_steps + 1)
     self.state = None
@@ -256,6 +263,26 @@ class StateEstimator:
     self._thrust_n = command_n + (self._thrust_n - command_n) * self._rotor_decay
     self._samples.append(_ImuSample(gyro, accel, self._thrust_n))
 
+    if self._force_only:
+      nominal, covariance = self._follow_exact_pose(
+          position, velocity, quaternion, self._samples[-1])
+    else:
+      nominal, covariance = self._filter(position, velocity, quaternion)
+    self.state = VehicleState(
+        time_s=time_s, position=nominal.position, velocity=nominal.velocity,
+        quaternion=nominal.quaternion, body_rates=gyro - nominal.gyro_bias,
+        gyro_bias_rad_s=nominal.gyro_bias,
+        accel_bias_m_s2=nominal.accel_bias,
+        external_accel_m_s2=nominal.external_accel,
+        external_force_n=self._mass_kg * nominal.external_accel,
+        covariance=covariance)
+    self._history.append(self.state)
+    return self.state
+
+  # -- The filter ------------------------------------------------------------
+
+  def _filter(self, position, velocity, quaternion):
+    """The full filter; returns the nominal state and covariance of now."""
     if self._nominal is None:
       # At rest on the floor: start from the pose, biases and force unknown.
       self._nominal = _Nominal(position, velocity, quaternion, np.zeros(3),
@@ -278,18 +305,29 @@ class StateEstimator:
     if self._exact_pose:
       nominal.position, nominal.velocity = position, velocity
       nominal.quaternion = quaternion
-    self.state = VehicleState(
-        time_s=time_s, position=nominal.position, velocity=nominal.velocity,
-        quaternion=nominal.quaternion, body_rates=gyro - nominal.gyro_bias,
-        gyro_bias_rad_s=nominal.gyro_bias,
-        accel_bias_m_s2=nominal.accel_bias,
-        external_accel_m_s2=nominal.external_accel,
-        external_force_n=self._mass_kg * nominal.external_accel,
-        covariance=covariance)
-    self._history.append(self.state)
-    return self.state
+    return nominal, covariance
 
-  # -- The filter ------------------------------------------------------------
+  def _follow_exact_pose(self, position, velocity, quaternion, sample):
+    """An exact pose and an unbiased IMU: only the external force is unknown.
+
+    Each axis is then a random walk seen directly, a scalar Kalman filter
+    with the full filter's noises, at a fraction of its cost.
+    """
+    measured = _rotation(quaternion) @ (
+        sample.accel - _E3 * (sample.thrust_n / self._mass_kg))
+    if self._nominal is None:
+      self._nominal = _Nominal(position, velocity, quaternion, np.zeros(3),
+                               np.zeros(3), np.zeros(3))
+      self._force_var = self._initial_var[_D][0]
+    self._force_var += self._process_var[_D][0]
+    gain = self._force_var / (self._force_var + self._measurement_var[-1])
+    self._force_var *= 1.0 - gain
+    x = self._nominal
+    x.position, x.velocity, x.quaternion = position, velocity, quaternion
+    x.external_accel = x.external_accel + gain * (measured - x.external_accel)
+    covariance = self._exact_covariance.copy()
+    covariance[_D, _D] *= self._force_var
+    return copy.copy(x), covariance
 
   def _predict(self, nominal, before, after, covariance=None):
     """One control step with the IMU samples at its ends.
@@ -362,18 +400,22 @@ class StateEstimator:
 # -- Rotations (quaternions w, x, y, z; rotation vectors in radians) ----------
 
 
+# These unpack to Python floats first: on 3- and 4-vectors, numpy's scalar
+# arithmetic costs more than the arithmetic.
+
+
 def _skew(v):
-  x, y, z = v
+  x, y, z = v.tolist()
   return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
 def _normalized(q):
-  return q / np.linalg.norm(q)
+  return q / math.sqrt(float(q @ q))
 
 
 def _quat_multiply(a, b):
-  w1, x1, y1, z1 = a
-  w2, x2, y2, z2 = b
+  w1, x1, y1, z1 = a.tolist()
+  w2, x2, y2, z2 = b.tolist()
   return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
                    w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
                    w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
@@ -385,11 +427,12 @@ def _quat_conjugate(q):
 
 
 def _quat_exp(rotation_vector):
-  angle = float(np.linalg.norm(rotation_vector))
+  x, y, z = rotation_vector.tolist()
+  angle = math.sqrt(x * x + y * y + z * z)
   if angle < 1e-12:
-    return np.array([1.0, *(0.5 * rotation_vector)])
-  axis = rotation_vector / angle
-  return np.array([math.cos(angle / 2), *(math.sin(angle / 2) * axis)])
+    return np.array([1.0, 0.5 * x, 0.5 * y, 0.5 * z])
+  scale = math.sin(angle / 2) / angle
+  return np.array([math.cos(angle / 2), scale * x, scale * y, scale * z])
 
 
 def _quat_log(q):
@@ -403,7 +446,7 @@ def _quat_log(q):
 
 
 def _rotation(q):
-  w, x, y, z = q
+  w, x, y, z = q.tolist()
   return np.array([
       [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
       [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
