@@ -111,8 +111,11 @@ class FlightGains:
   # whereas an unknown load leaves a standing error.
   max_integrating_closing_speed_m_s: float = 0.2
   # The attitude gains above suit rotors whose thrust lags by up to this
-  # time constant; `for_rotor_lag` slows the loops for slower ones.
-  design_rotor_time_constant_s: float = 0.08
+  # time constant (a 7-inch set in good shape: 30-50 ms); `for_rotor_lag`
+  # slows the loops for slower ones. Hovering in the harsh preset's gusts
+  # (rotors of 67-75 ms), the unscaled loops tilted to 40-49 degrees; scaled
+  # from 50 ms, to at most 26.
+  design_rotor_time_constant_s: float = 0.05
 
   def for_rotor_lag(self, rotor_time_constant_s):
     """These gains, slowed for rotors of this first-order time constant.

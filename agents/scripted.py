@@ -154,10 +154,12 @@ class ScriptedAgent:
     """Whether what pushes the vehicle now is the air and its own load.
 
     A carried payload is part of the vehicle; the floor, or a payload being
-    grasped or let go, is not.
+    grasped, lifted off the floor or set down, is not.
     """
+    if self.planner.phase in ('grasp', 'lift', 'release'):
+      return False
     if self.planner.grasp.status == 'holding':
-      return self.planner.phase not in ('grasp', 'lift')
+      return True
     threshold = self.planner.grasp.parameters.contact_threshold_n
     return bool(np.max(tip_forces) <= threshold)
 
