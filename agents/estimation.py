@@ -73,8 +73,11 @@ class EstimatorTuning:
   # The external acceleration: a random walk of this density, measured each
   # step to within `external_accel_noise_m_s2` (thrust noise, rotor-lag
   # error, the IMU's lever arm). Together they set how fast the estimate
-  # follows a gust: about sqrt(walk^2 / (noise^2 dt)) = 7 rad/s.
-  external_accel_walk_m_s2_rt_s: float = 0.3
+  # follows a change: about sqrt(walk^2 / (noise^2 dt)) = 2.4 rad/s, a
+  # gust's time scale. Faster, a payload swinging in the cage is fed back
+  # as if it were wind: carried cylinders then rocked the vehicle by 3-9 cm
+  # (ideal procedural worlds, walk 0.3), against 2-7 mm here.
+  external_accel_walk_m_s2_rt_s: float = 0.1
   external_accel_noise_m_s2: float = 0.3
   initial_external_accel_m_s2: float = 3.0
 

@@ -496,7 +496,8 @@ class TestDisturbanceRejection:
     errors = np.linalg.norm(positions - reference.position, axis=1)
     held = errors[times >= 4.0]
     if feedforward:
-      assert errors.max() < 0.05  # The first push, before the estimate.
+      # The first push, before the estimate (about 0.4 s) has caught up.
+      assert errors.max() < 0.07
       assert held.max() < 0.01
     else:
       # kp_xy alone: about 0.84 m/s^2 / 8 /s^2 = 10 cm, and its integrator
