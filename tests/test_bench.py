@@ -28,6 +28,7 @@ def test_bench_writes_its_report(tmp_path):
                        ('env', 'ratio_to_raw'),
                        ('env_realistic', 'steps_per_s'),
                        ('env_realistic', 'step_time_to_ideal'),
+                       ('env_realistic', 'ratio_to_raw'),
                        ('mission', 'real_time_factor')):
     stats = report[section][key]
     assert stats['min'] <= stats['median'] <= stats['max']

@@ -409,10 +409,16 @@ def run(task_name, seed, repetitions, control_steps, mission=True,
       ratio_to_raw=summary(r['ratio'] for r in runs),
       ratio_to_raw_cpu=summary(r['ratio_cpu'] for r in runs))
   # Step time under realistic conditions over the ideal one's, each
-  # repetition's pair (the same actions, the same seed).
+  # repetition's pair (the same actions, the same seed). The random flights
+  # part ways (rotor lag, calibration error, wind), and a flight's contacts
+  # set much of mj_step's cost: raw mj_step replaying the realistic flight,
+  # and the env's ratio to it, tell the motion's share from the conditions'.
   report['env_realistic'] = dict(
       conditions='realistic',
       episodes_ended=[r['episodes_ended'] for r in realistic_runs],
+      raw_steps_per_s=summary(r['raw_steps_per_s'] for r in realistic_runs),
+      ratio_to_raw=summary(r['ratio'] for r in realistic_runs),
+      ratio_to_raw_cpu=summary(r['ratio_cpu'] for r in realistic_runs),
       steps_per_s=summary(r['env_steps_per_s'] for r in realistic_runs),
       steps_per_cpu_s=summary(
           r['env_steps_per_cpu_s'] for r in realistic_runs),
@@ -488,6 +494,9 @@ def format_table(report):
       digits=3)
   row('  the same in CPU time', realistic['step_time_to_ideal_cpu'], '',
       digits=3)
+  row('  raw mj_step, realistic flight', realistic['raw_steps_per_s'],
+      'steps/s')
+  row('  env / raw (CPU time)', realistic['ratio_to_raw_cpu'], '', digits=3)
   mission = report.get('mission')
   if mission:
     metrics = mission['metrics'] or {}
