@@ -569,3 +569,26 @@ HARSH = REALISTIC.replace(
 
 CONDITIONS = {'ideal': IDEAL, 'realistic': REALISTIC, 'harsh': HARSH}
 FIELDS = tuple(f.name for f in dataclasses.fields(Conditions))
+
+
+def markdown_table():
+  """Every field of every preset with its unit and source, as Markdown.
+
+  The README's table is this text; a test keeps the two the same.
+  """
+  def shown(value):
+    if isinstance(value, bool):
+      return 'on' if value else 'off'
+    if isinstance(value, tuple):
+      return f'{value[0]:.4g}-{value[1]:.4g}'
+    return f'{value:.4g}'
+
+  lines = ['| field | unit | ' + ' | '.join(CONDITIONS) + ' | source |',
+           '|---|---|' + '---|' * len(CONDITIONS) + '---|']
+  for field in dataclasses.fields(Conditions):
+    values = ' | '.join(shown(getattr(preset, field.name))
+                        for preset in CONDITIONS.values())
+    unit = field.metadata['unit'] or '-'
+    lines.append(f'| `{field.name}` | {unit} | {values} | '
+                 f'{field.metadata["source"]} |')
+  return '\n'.join(lines) + '\n'
