@@ -93,6 +93,7 @@ class CalibrationError:
     model.body_mass[self._body_ids] = mass
     model.body_inertia[self._body_ids] = inertia
     model.body_ipos[self._body_ids] = ipos
+    _update_subtree_masses(model)
     self._mount_cameras(model, drawn)
 
   def _mount_cameras(self, model, drawn):
@@ -112,6 +113,20 @@ class CalibrationError:
         mujoco.mju_quatIntegrate(turn, turns_rad[row], 1.0)
         mujoco.mju_mulQuat(quat, turn, self._nominal_cam_quat[row])
       model.cam_quat[camera_id] = quat
+
+
+def _update_subtree_masses(model):
+  """`body_subtreemass` after a change of `body_mass`, as compiling sets it.
+
+  MuJoCo divides by it for every subtree's centre of mass (`subtree_com`,
+  which the task's metrics read), so it must follow the masses. A body's
+  children come after it, so one pass from the last body back adds each
+  subtree into its parent.
+  """
+  subtree = model.body_mass.copy()
+  for body in range(model.nbody - 1, 0, -1):
+    subtree[model.body_parentid[body]] += subtree[body]
+  model.body_subtreemass[:] = subtree
 
 
 def _uniform(drawn, name, half_width):

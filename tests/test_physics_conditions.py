@@ -336,3 +336,28 @@ def test_ideal_model_is_todays():
     env.step(np.array([5.0] * 4 + [0.5]))
   np.testing.assert_array_equal(env.physics.data.xfrc_applied, 0.0)
   np.testing.assert_array_equal(model.actuator_gear[:4, 2], 1.0)
+
+
+def test_mass_error_keeps_the_centre_of_mass_right():
+  env = morph_tasks.load('paper_box', seed=5, conditions=dict(
+      base='ideal', mass_error_frac=0.1))
+  env.reset()
+  physics = env.physics
+  model, data = physics.model, physics.data
+  root = int(physics.bind(env.task.vehicle.body).element_id)
+  ids = [b for b in range(model.nbody) if b == root
+         or _descends(model, b, root)]
+  masses = model.body_mass[ids]
+  assert abs(masses.sum() / env.task.calibration.mass_kg - 1) > 1e-3
+  mujoco.mj_forward(model.ptr, data.ptr)
+  expected = (masses[:, None] * data.xipos[ids]).sum(0) / masses.sum()
+  np.testing.assert_allclose(data.subtree_com[root], expected, atol=1e-9)
+  assert model.body_subtreemass[root] == pytest.approx(masses.sum())
+
+
+def _descends(model, body, ancestor):
+  while body > 0:
+    body = model.body_parentid[body]
+    if body == ancestor:
+      return True
+  return False
