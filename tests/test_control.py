@@ -528,3 +528,65 @@ class TestGainsForRotorLag:
   def test_bad_lag(self):
     with pytest.raises(ValueError, match='rotor_time_constant_s'):
       control.FlightGains().for_rotor_lag(-0.1)
+
+
+def _take_off_and_hover(env, height_m, duration_s, gains):
+  """Takes off from the floor and hovers as the scripted agent's pieces do.
+
+  Returns times after the take-off (3 s) and the hub's true errors.
+  """
+  timestep = env.reset()
+  calibration = env.task.calibration
+  sheet = env.task.sensor_data_sheet
+  hub = env.physics.bind(env.task.vehicle.body)
+  dt_s = env.control_timestep()
+  estimator = estimation.StateEstimator(calibration, sheet, dt_s)
+  controller = control.FlightController(
+      calibration, gains.for_rotor_lag(sheet.rotor_time_constant_s))
+  start = hub.xpos.copy()
+  climb = _minimum_jerk(start, (start[0], start[1], height_m), 0.0, 3.0)
+  forces, times, errors = np.zeros(4), [], []
+  for k in range(int(round((3.0 + duration_s) / dt_s))):
+    state = estimator.step(timestep.observation, forces)
+    reference = climb(k * dt_s)
+    # The agent holds the feed-forward while the members touch the floor.
+    touching = np.max(timestep.observation[_OBS + 'tip_forces']) > 0.3
+    forces = controller(
+        state.position, state.velocity, state.quaternion, state.body_rates,
+        reference, dt_s, external_accel_m_s2=np.zeros(3) if touching
+        else state.external_accel_m_s2)
+    timestep = env.step(np.append(forces, 0.0))
+    assert not env.task.progress.crashed
+    if k * dt_s >= 3.0:
+      times.append(k * dt_s - 3.0)
+      errors.append(hub.xpos - reference.position)
+  return np.array(times), np.array(errors)
+
+
+class TestHoverInTheWind:
+  """Realistic sensors, rotors and air, in a steady 3 m/s wind.
+
+  The pose source's slow bias is set to zero here: no estimator can see it,
+  and it would be all that the hub's true error showed.
+  """
+
+  @pytest.fixture(scope='class')
+  def windy_env(self):
+    env = morph_tasks.load('paper_box', seed=0, conditions=dict(
+        base='realistic', wind_mean_speed_m_s=3.0, wind_gust_sigma_m_s=0.0,
+        position_bias_m=0.0))
+    for obs in env.task.vehicle.observables.vision:
+      obs.enabled = False
+    return env
+
+  @pytest.mark.parametrize('feedforward', [1.0, 0.0])
+  def test_hover_holds_in_a_steady_wind(self, windy_env, feedforward):
+    times, errors = _take_off_and_hover(
+        windy_env, 1.5, 10.0,
+        control.FlightGains(disturbance_feedforward=feedforward))
+    held = np.linalg.norm(errors[times >= 4.0], axis=1)
+    if feedforward:
+      assert np.sqrt(np.mean(held ** 2)) < 0.02
+      assert held.max() < 0.05
+    else:
+      assert np.sqrt(np.mean(held ** 2)) > 0.05
