@@ -15,11 +15,12 @@ error-state form of PX4's EKF2 and RotorPy's estimators:
   error), per kilogram of the data sheet's mass;
 - error state, 18 numbers: dp, dv, dtheta (body frame), db_g, db_a, dd.
 
-Latency: the filter itself runs where the pose is, `pose_latency_s` behind
-(a whole number of control steps n, and the rest extrapolated). Each step it
-propagates one step with the IMU samples of that time, fuses the pose that
-has just arrived, and then re-propagates a copy to now with the last n IMU
-samples it keeps.
+Latency: the filter itself runs where the pose is, n control steps behind:
+a pose taken at a control step and `pose_latency_s` late is first read n =
+ceil(latency / control step) steps later. Each step the filter propagates
+one step with the IMU samples of that time, fuses the pose that has just
+arrived, and then re-propagates a copy to now with the last n IMU samples
+it keeps.
 
 External force: the accelerometer reads the specific force (thrust plus
 external force over the mass, plus its bias) and the agent knows the thrust
@@ -153,9 +154,7 @@ class StateEstimator:
     self._dt = dt
     self._mass_kg = float(calibration.mass_kg)
     latency_s = float(ds.pose_latency_s)
-    self._lag_steps = int(math.floor(latency_s / dt + 1e-9))
-    # The pose is this much older than the filter's own time.
-    self._lag_rest_s = max(latency_s - self._lag_steps * dt, 0.0)
+    self._lag_steps = int(math.ceil(latency_s / dt - 1e-9))
     self._exact_pose = not any((ds.position_noise_m, ds.position_bias_m,
                                 ds.velocity_noise_m_s, ds.attitude_noise_deg,
                                 latency_s))
@@ -201,13 +200,10 @@ class StateEstimator:
     self._phi = np.eye(_N)
     self._phi[_P, _V] = np.eye(3) * dt
     self._phi[_TH, _BG] = -np.eye(3) * dt
-    tau = self._lag_rest_s
     self._h = np.zeros((12, _N))
     self._h[0:3, _P] = np.eye(3)
-    self._h[0:3, _V] = -np.eye(3) * tau
     self._h[3:6, _V] = np.eye(3)
     self._h[6:9, _TH] = np.eye(3)
-    self._h[6:9, _BG] = np.eye(3) * tau
     self._h[9:12, _D] = np.eye(3)
     # An exact pose's covariance: the floors, and the external acceleration's
     # block (a unit here) scaled by its variance each step.
@@ -363,22 +359,16 @@ class StateEstimator:
     covariance[np.diag_indices(_N)] += self._process_var
 
   def _update(self, position, velocity, quaternion, sample):
-    """Fuses the pose (of `_lag_rest_s` before the filter's time) and the
-    external acceleration the IMU and the thrust imply."""
+    """Fuses the pose of the filter's time and the external acceleration
+    that the IMU and the thrust imply."""
     x = self._nominal
-    tau = self._lag_rest_s
     rotation = _rotation(x.quaternion)
-    rates = sample.gyro - x.gyro_bias
-    accel = rotation @ (sample.accel - x.accel_bias) + _GRAVITY
-    predicted_quaternion = _quat_multiply(x.quaternion, _quat_exp(-rates * tau))
     # The accelerometer reads (thrust + external) / m + b_a in the body.
     external = rotation @ (sample.accel - _E3 * (sample.thrust_n
                                                  / self._mass_kg))
     residual = np.concatenate([
-        position - (x.position - x.velocity * tau),
-        velocity - (x.velocity - accel * tau),
-        _quat_log(_quat_multiply(_quat_conjugate(predicted_quaternion),
-                                 quaternion)),
+        position - x.position, velocity - x.velocity,
+        _quat_log(_quat_multiply(_quat_conjugate(x.quaternion), quaternion)),
         external - (x.external_accel + rotation @ x.accel_bias)])
     h = self._h  # The constant blocks are set once, in __init__.
     h[9:12, _BA] = rotation

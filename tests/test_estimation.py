@@ -99,7 +99,9 @@ def _fly(estimator, flight, sheet, duration_s, gyro_bias=np.zeros(3),
          accel_bias=np.zeros(3), seed=0):
   """Feeds the estimator; returns truths, raw poses and estimates per step."""
   rng = np.random.default_rng(seed)
-  lag_s = sheet.pose_latency_s
+  # A pose taken at a control step arrives `pose_latency_s` later and is read
+  # at the first control step after that.
+  lag_s = math.ceil(sheet.pose_latency_s / DT_S - 1e-9) * DT_S
   pos_bias = np.zeros(3)
   bias_decay = math.exp(-DT_S / sheet.position_bias_time_constant_s)
   rows = []
@@ -193,7 +195,7 @@ class TestNoisyDelayedPose:
     # slow bias it cannot tell from motion; see the next test.)
     sheet = _sheet(preset, pose_latency_s=latency_s, position_bias_m=0.0)
     estimator = estimation.StateEstimator(calibration, sheet, DT_S)
-    assert estimator.lag_steps == int(latency_s / DT_S + 1e-9)
+    assert estimator.lag_steps == math.ceil(latency_s / DT_S - 1e-9)
     rows = _fly(estimator, Flight(calibration.mass_kg), sheet, 20.0)[250:]
     true = np.array([r['true_position'] for r in rows])
     raw = np.array([r['raw_position'] for r in rows])
@@ -279,3 +281,27 @@ class TestTheAgentsEstimator:
     np.testing.assert_allclose(agent.state.position,
                                timestep.observation[_OBS + 'position'],
                                atol=0.0 if exact else 0.2)
+
+  def test_a_late_pose_in_the_environment(self):
+    # The world's own sensors: an exact pose 40 ms late, an exact IMU. The
+    # vehicle climbs on a push of 24 N, so the late pose trails it.
+    env = morph_tasks.load('paper_box', seed=0, conditions=dict(
+        base='ideal', pose_latency_s=0.04))
+    for obs in env.task.vehicle.observables.vision:
+      obs.enabled = False
+    estimator = estimation.StateEstimator(
+        env.task.calibration, env.task.sensor_data_sheet, DT_S)
+    assert not estimator.exact_pose and estimator.lag_steps == 2
+    timestep = env.reset()
+    hub = env.physics.bind(env.task.vehicle.body)
+    push_n = np.full(4, 6.0)
+    forces, raw_errors, errors = np.zeros(4), [], []
+    for _ in range(60):
+      state = estimator.step(timestep.observation, forces)
+      raw_errors.append(timestep.observation[_OBS + 'position'] - hub.xpos)
+      errors.append(state.position - hub.xpos)
+      forces = push_n
+      timestep = env.step(np.append(forces, 0.0))
+    raw_error = np.abs(raw_errors[30:]).max()
+    assert raw_error > 0.02
+    assert np.abs(errors[30:]).max() < 0.1 * raw_error
