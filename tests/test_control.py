@@ -563,21 +563,22 @@ def _take_off_and_hover(env, height_m, duration_s, gains):
   return np.array(times), np.array(errors)
 
 
-class TestHoverInTheWind:
+@pytest.fixture(scope='module')
+def windy_env():
   """Realistic sensors, rotors and air, in a steady 3 m/s wind.
 
   The pose source's slow bias is set to zero here: no estimator can see it,
   and it would be all that the hub's true error showed.
   """
+  env = morph_tasks.load('paper_box', seed=0, conditions=dict(
+      base='realistic', wind_mean_speed_m_s=3.0, wind_gust_sigma_m_s=0.0,
+      position_bias_m=0.0))
+  for obs in env.task.vehicle.observables.vision:
+    obs.enabled = False
+  return env
 
-  @pytest.fixture(scope='class')
-  def windy_env(self):
-    env = morph_tasks.load('paper_box', seed=0, conditions=dict(
-        base='realistic', wind_mean_speed_m_s=3.0, wind_gust_sigma_m_s=0.0,
-        position_bias_m=0.0))
-    for obs in env.task.vehicle.observables.vision:
-      obs.enabled = False
-    return env
+
+class TestHoverInTheWind:
 
   @pytest.mark.parametrize('feedforward', [1.0, 0.0])
   def test_hover_holds_in_a_steady_wind(self, windy_env, feedforward):
