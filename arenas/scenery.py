@@ -15,6 +15,7 @@ drop zone's marker is the same in every scene (it is designed to be seen).
 import colorsys
 import dataclasses
 
+import mujoco
 import numpy as np
 
 # Textures are grey, so a geom's colour tints them; 'flat' is no texture.
@@ -32,6 +33,7 @@ DISTRACTOR_KINDS = (
 # Hidden slots wait this far below the floor, where no camera sees them.
 _HIDDEN_Z_M = -2.0
 _PLACEMENT_TRIES = 200
+_QUARTER_TURN_ABOUT_Y = np.array([np.sqrt(0.5), 0.0, np.sqrt(0.5), 0.0])
 
 
 @dataclasses.dataclass(frozen=True)
@@ -210,9 +212,9 @@ class Scenery:
         bound.pos = (0.0, 0.0, _HIDDEN_Z_M)
         continue
       half_yaw = draw.distractor_yaw_rad[slot] / 2
-      quat = (np.cos(half_yaw), 0.0, 0.0, np.sin(half_yaw))
+      quat = np.array([np.cos(half_yaw), 0.0, 0.0, np.sin(half_yaw)])
       if kind == 'capsule':  # Lying on its side: its axis horizontal.
-        quat = _quat_mul(quat, (np.sqrt(0.5), 0.0, np.sqrt(0.5), 0.0))
+        mujoco.mju_mulQuat(quat, quat.copy(), _QUARTER_TURN_ABOUT_Y)
       bound.pos = (*draw.distractor_xy_m[slot], height_m)
       bound.quat = quat
       bound.rgba = draw.distractor_rgba[slot]
@@ -237,12 +239,3 @@ class Scenery:
     headlight = physics.model.vis.headlight
     headlight.ambient[:] = look.ambient
     headlight.diffuse[:] = look.headlight_diffuse
-
-
-def _quat_mul(q, r):
-  w0, x0, y0, z0 = q
-  w1, x1, y1, z1 = r
-  return (w0 * w1 - x0 * x1 - y0 * y1 - z0 * z1,
-          w0 * x1 + x0 * w1 + y0 * z1 - z0 * y1,
-          w0 * y1 - x0 * z1 + y0 * w1 + z0 * x1,
-          w0 * z1 + x0 * y1 - y0 * x1 + z0 * w1)

@@ -62,6 +62,8 @@ def test_depth_is_exact_under_ideal(ideal_env):
 
 def test_colour_and_depth_share_one_render_per_frame(ideal_env, monkeypatch):
   env = ideal_env
+  # composer resets the observations twice on an environment's first reset.
+  env.reset()
   renders = []
   original = sensor_observables._ColourAndDepthCamera.render_colour_and_depth
 
