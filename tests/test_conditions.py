@@ -1,6 +1,7 @@
 """The conditions presets: names, validation, draws, the data sheet."""
 
 import dataclasses
+import pathlib
 
 import numpy as np
 import pytest
@@ -108,3 +109,8 @@ def test_data_sheet_states_typical_values_not_the_draw():
   assert env.task.sensor_data_sheet == sheet
   assert env.task.drawn_conditions.rotor_time_constant_s != pytest.approx(
       0.04)
+
+
+def test_readme_table_is_the_presets():
+  readme = pathlib.Path(__file__).resolve().parents[1] / 'README.md'
+  assert conditions_lib.markdown_table() in readme.read_text()
