@@ -38,6 +38,9 @@ FLOOR_SEARCH_M = 0.15
 # the floor (a wall filling the frame) or the estimate is broken.
 MIN_FLOOR_FRACTION = 0.15
 MAX_TILT_CORRECTION_RAD = np.deg2rad(8.0)
+# Farther floor is left out of the fit: there the depth buffer's own
+# resolution (centimetres at 7 m) and the noise (k d^2) swamp it.
+MAX_FLOOR_RANGE_M = 4.0
 
 
 def rotation_from_quaternion(quaternion):
@@ -128,7 +131,8 @@ def see_floor(depth_m, camera, body_position, body_quaternion,
   relative = (depth[..., None] * _unit_depth_rays(camera)) @ camera_to_world.T
   sigma = depth_sigma_m(depth, depth_noise_m_per_m2)
   z = relative[..., 2] + centre[2]
-  floor = np.abs(z) < FLOOR_SEARCH_M + FLOOR_SIGMAS * sigma
+  in_range = depth < MAX_FLOOR_RANGE_M
+  floor = in_range & (np.abs(z) < FLOOR_SEARCH_M + FLOOR_SIGMAS * sigma)
   plane = None
   for _ in range(3):
     if floor.mean() < MIN_FLOOR_FRACTION:
@@ -138,7 +142,8 @@ def see_floor(depth_m, camera, body_position, body_quaternion,
     design = np.column_stack([xy, np.ones(len(xy))])
     plane, *_ = np.linalg.lstsq(design, relative[floor][:, 2], rcond=None)
     residual = relative[..., 2] - relative[..., :2] @ plane[:2] - plane[2]
-    floor = np.abs(residual) < FLOOR_TOLERANCE_M + FLOOR_SIGMAS * sigma
+    floor = in_range & (
+        np.abs(residual) < FLOOR_TOLERANCE_M + FLOOR_SIGMAS * sigma)
   if floor.mean() < MIN_FLOOR_FRACTION:
     return None
   normal = np.array([-plane[0], -plane[1], 1.0])

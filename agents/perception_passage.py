@@ -1,0 +1,223 @@
+"""The passage ahead, from the front camera's depth and image together.
+
+The barrier stands across the hall, its front face the plane x = entrance,
+with one gap: the corridor. Depth finds it whatever its colour: wall is what
+stands well above the floor plane (`perception.see_floor`), its front face
+the nearest of it. Row by row, the gap is the widest run of pixels between
+front-face pixels that all lie beyond the face (the corridor's floor, its
+side walls, the far hall); a row where something nearer than the face
+(a member, the payload) meets the gap is not used.
+
+Depth samples each pixel at its centre, so it places an edge to within a
+pixel (2.5 cm at 1.7 m). The image places it within the pixel: the two
+pixels astride the edge mix the face's colour (from the pixels just inside)
+and the colour beyond (from just outside); how much of each is the share of
+the pixel the face covers, whatever the two colours are. Where they are too
+alike (a texture, a dim light), the edge is put half way.
+
+Each row's two edges are cast onto the front face's plane; a frame's edge is
+the median of its rows, with a spread that says how far to trust it. One
+frame's estimate carries that uncertainty; `perception_fusion` combines
+frames.
+"""
+
+import dataclasses
+
+import numpy as np
+
+from agents import perception
+
+# Wall: this high above the floor (or this many depth sigmas) at least.
+MIN_WALL_HEIGHT_M = 0.1
+WALL_SIGMAS = 4.0
+# The front face: wall points within this of its plane (plus depth sigmas).
+FACE_TOLERANCE_M = 0.04
+# Points nearer than this to the camera are the vehicle's own members.
+MIN_RANGE_M = 0.4
+# Evidence needed: rows showing each edge, face pixels in a frame.
+MIN_EDGE_ROWS = 5
+MIN_FACE_PX = 60
+# Colours closer than this (8-bit levels, three channels) do not place an
+# edge within its pixel.
+MIN_CONTRAST_LEVELS = 30.0
+# A wall's inner side face: wall points this far beyond the front face at
+# most (the hall's end wall is metres away), within this of the edge the
+# front face shows, and this many of them.
+MAX_SIDE_FACE_DEPTH_M = 2.0
+SIDE_FACE_SEARCH_M = 0.1
+MIN_SIDE_FACE_PX = 20
+# Rows of one edge disagreeing by more than this (median absolute
+# deviation) saw something else: no estimate.
+EDGE_MAX_SPREAD_M = 0.04
+
+
+@dataclasses.dataclass(frozen=True)
+class PassageEstimate:
+  """The corridor ahead as one front-camera frame sees it (world frame).
+
+  The sigmas are this frame's one-sigma errors; `rows` the image rows that
+  agreed on each edge (the fewer of the two).
+  """
+  width_m: float  # W_p, between the walls' inner faces.
+  centre_y_m: float  # World y of the corridor's centre line.
+  entrance_x_m: float  # World x of the barrier's front face.
+  width_sigma_m: float = 0.0
+  centre_sigma_m: float = 0.0
+  entrance_sigma_m: float = 0.0
+  rows: int = 0
+
+
+def detect_passage(image, depth_m, camera, body_position, body_quaternion,
+                   depth_noise_m_per_m2=0.0, image_noise_levels=0.0):
+  """The corridor seen by the front camera, or None if no gap is seen.
+
+  None when the floor, the front face, either edge, or agreement between
+  an edge's rows is missing (an edge out of view or hidden).
+  """
+  frame = perception.see_floor(depth_m, camera, body_position,
+                               body_quaternion, depth_noise_m_per_m2)
+  if frame is None:
+    return None
+  points, sigma = frame.points_m, frame.sigma_m
+  distance = np.linalg.norm(points - frame.centre_m, axis=-1)
+  wall = ((frame.height_m > np.maximum(MIN_WALL_HEIGHT_M, WALL_SIGMAS * sigma))
+          & (distance > MIN_RANGE_M))
+  if wall.sum() < MIN_FACE_PX:
+    return None
+  x = points[..., 0]
+  # The front face is the largest plane of wall across the view: the most
+  # common x of wall points (the members' and the side faces' are spread).
+  counts, bin_edges = np.histogram(
+      x[wall], bins=np.arange(x[wall].min(), x[wall].max() + 0.1, 0.05))
+  mode = int(np.argmax(counts))
+  tolerance = FACE_TOLERANCE_M + 3 * sigma
+  near_face = wall & (np.abs(x - bin_edges[mode] - 0.025) < tolerance)
+  if near_face.sum() < MIN_FACE_PX:
+    return None
+  entrance_x_m = float(np.median(x[near_face]))
+  face = wall & (np.abs(x - entrance_x_m) < tolerance)
+  beyond = (x > entrance_x_m + tolerance) | (
+      ~wall & (distance > MIN_RANGE_M) & (x > entrance_x_m - tolerance))
+  # Pixels nearer than the face that are not floor before it: occluders.
+  floor_before = frame.floor & (x < entrance_x_m)
+  nearer = ~face & ~beyond & ~floor_before
+
+  rgb = np.asarray(image, dtype=np.float32)
+  lefts, rights = [], []
+  for row in np.nonzero(face.any(axis=1))[0]:
+    edges = _row_edges(face[row], beyond[row], nearer[row], rgb[row])
+    if edges is None:
+      continue
+    left_col, right_col = edges
+    lefts.append((row, left_col))
+    rights.append((row, right_col))
+  if min(len(lefts), len(rights)) < MIN_EDGE_ROWS:
+    return None
+  edge_y, edge_sigma, rows = [], [], []
+  inner = wall & (x > entrance_x_m + tolerance) & (
+      x < entrance_x_m + MAX_SIDE_FACE_DEPTH_M)
+  for samples in (lefts, rights):
+    rows_px, cols_px = np.array(samples).T
+    rays = perception.pixel_rays(camera, frame.camera_to_world, cols_px,
+                                 rows_px)
+    t = (entrance_x_m - frame.centre_m[0]) / rays[:, 0]
+    y = frame.centre_m[1] + t * rays[:, 1]
+    median_y = float(np.median(y))
+    spread = float(np.median(np.abs(y - median_y)))
+    if spread > EDGE_MAX_SPREAD_M:
+      return None
+    pixel_m = float(np.median(t)) / camera.fx_px
+    # The wall's inner side face, where seen, is the plane y = edge itself:
+    # its many points place it better than the crease between it and the
+    # front face, which depth blurs.
+    side_y = _side_face_y(points, inner, median_y)
+    if side_y is not None:
+      median_y, spread, count = side_y
+      sigma_y = np.hypot(1.4826 * spread / np.sqrt(count), 0.002)
+    else:
+      # Rows of one frame share its pose error; the spread over sqrt(rows)
+      # is their own part. Depth noise at the edge moves it by whole pixels
+      # alike in every row (measured: a third of its sigma), and in ideal
+      # frames the sub-pixel unmixing is good to half a pixel.
+      edge_noise_m = 0.3 * float(np.median(sigma[face]))
+      sigma_y = np.hypot(1.4826 * spread / np.sqrt(len(y)),
+                         np.hypot(0.5 * pixel_m, edge_noise_m))
+    edge_y.append(median_y)
+    edge_sigma.append(sigma_y)
+    rows.append(len(y))
+  left_y, right_y = edge_y
+  if left_y <= right_y:
+    return None
+  face_sigma = float(np.sqrt(np.mean(np.square(sigma[face]))))
+  return PassageEstimate(
+      width_m=left_y - right_y, centre_y_m=(left_y + right_y) / 2,
+      entrance_x_m=entrance_x_m,
+      width_sigma_m=float(np.hypot(*edge_sigma)),
+      centre_sigma_m=float(np.hypot(*edge_sigma) / 2),
+      entrance_sigma_m=float(np.hypot(face_sigma / np.sqrt(face.sum()),
+                                      0.005)),
+      rows=int(min(rows)))
+
+
+def _side_face_y(points, inner, edge_y):
+  """The y of a wall's inner side face near `edge_y`, or None if not seen.
+
+  Returns the median y, the median absolute deviation and the number of
+  points.
+  """
+  y = points[..., 1][inner]
+  near = np.abs(y - edge_y) < SIDE_FACE_SEARCH_M
+  if near.sum() < MIN_SIDE_FACE_PX:
+    return None
+  y = y[near]
+  median_y = float(np.median(y))
+  return median_y, float(np.median(np.abs(y - median_y))), int(y.size)
+
+
+def _row_edges(face, beyond, nearer, rgb):
+  """Sub-pixel columns of the gap's two edges in one image row, or None.
+
+  The gap is the widest run of non-face pixels with face on both sides,
+  every pixel of it beyond the face; the two face pixels on each side and
+  the two gap pixels by each edge are needed to unmix its colours.
+  """
+  cols = np.nonzero(face)[0]
+  if cols.size < 4:
+    return None
+  steps = np.diff(cols)
+  k = int(np.argmax(steps))
+  if steps[k] < 5:
+    return None
+  left, right = int(cols[k]), int(cols[k + 1])  # Last face pixels.
+  if left < 2 or right + 2 >= face.size:
+    return None
+  gap = slice(left + 1, right)
+  if not beyond[gap].all() or nearer[gap].any():
+    return None
+  if not (face[left - 2:left + 1].all() and face[right:right + 3].all()):
+    return None
+  left_edge = _edge_within(rgb[left - 2:left + 3], left)
+  right_edge = _edge_within(rgb[right + 2:right - 3:-1], right, flip=True)
+  return left_edge, right_edge
+
+
+def _edge_within(colours, last_face_col, flip=False):
+  """The face's edge between pixel `last_face_col` and the next one out.
+
+  `colours` are five pixels along the row, outward: two of face, the last
+  face pixel, the first pixel beyond, one more beyond. The face covers the
+  last face pixel by c1 and the next by c2 (each the pixel's place between
+  the face's colour and the colour beyond); its edge is then c1 + c2 - 0.5
+  pixels past the last face pixel's centre (0 to 1, as depth saw the one
+  centre on the face and the other off it).
+  """
+  face_colour = colours[:2].mean(axis=0)
+  beyond_colour = colours[4]
+  step = face_colour - beyond_colour
+  contrast2 = float(step @ step)
+  if contrast2 < MIN_CONTRAST_LEVELS ** 2:
+    offset = 0.5
+  else:
+    share = np.clip((colours[2:4] - beyond_colour) @ step / contrast2, 0, 1)
+    offset = float(np.clip(share.sum() - 0.5, 0.0, 1.0))
+  return last_face_col - offset if flip else last_face_col + offset
