@@ -46,6 +46,9 @@ def fuse(values, sigmas, min_disagreement):
   allowed = np.maximum(AGREEMENT_SIGMAS * np.hypot(sigmas, typical),
                        min_disagreement)
   agree = np.all(np.abs(values - median) <= allowed, axis=1)
+  if not agree.any():  # No two frames alike: nothing is known yet.
+    return Fused(value=median, sigma=np.full_like(median, np.inf), frames=0,
+                 seen=len(values)), agree
   weights = 1.0 / np.square(sigmas[agree])
   mean = np.sum(weights * values[agree], axis=0) / np.sum(weights, axis=0)
   claimed = 1.0 / np.sqrt(np.sum(weights, axis=0))

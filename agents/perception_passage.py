@@ -55,8 +55,8 @@ EDGE_MAX_SPREAD_M = 0.04
 class PassageEstimate:
   """The corridor ahead as one front-camera frame sees it (world frame).
 
-  The sigmas are this frame's one-sigma errors; `rows` the image rows that
-  agreed on each edge (the fewer of the two).
+  The sigmas are one-sigma errors; `rows` the image rows that agreed on
+  each edge (the fewer of the two) in the latest frame.
   """
   width_m: float  # W_p, between the walls' inner faces.
   centre_y_m: float  # World y of the corridor's centre line.
@@ -65,6 +65,7 @@ class PassageEstimate:
   centre_sigma_m: float = 0.0
   entrance_sigma_m: float = 0.0
   rows: int = 0
+  frames: int = 1  # Frames combined into this estimate (`beliefs`).
 
 
 def detect_passage(image, depth_m, camera, body_position, body_quaternion,

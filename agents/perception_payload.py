@@ -78,6 +78,7 @@ class PayloadEstimate:
   position_sigma_m: float = 0.0
   width_sigma_m: float = 0.0
   shape_margin: float = 1.0
+  frames: int = 1  # Frames combined into this estimate (`beliefs`).
 
 
 def detect_payload(image, depth_m, camera, body_position, body_quaternion,

@@ -15,19 +15,27 @@ import dataclasses
 import numpy as np
 
 from agents import grasp as grasp_lib
+from agents import beliefs as beliefs_lib
 from agents import trajectory
 
 @dataclasses.dataclass(frozen=True)
 class MissionBrief:
-  """What the pilot is told: the nominal pickup spot and the drop zone (m)."""
+  """What the pilot is told: the nominal pickup spot and the drop zone (m).
+
+  `drop_error_m` is how far the true zone may lie from `drop_xy_m` (the
+  data sheet's `drop_zone_brief_error_m`); when it is not 0, the zone's
+  marker is looked for before the release.
+  """
   pickup_xy_m: tuple
   drop_xy_m: tuple
+  drop_error_m: float = 0.0
 
   @classmethod
-  def from_observation(cls, values):
+  def from_observation(cls, values, drop_error_m=0.0):
     """From the task's 'mission_brief' observation [x_o, y_o, x_g, y_g]."""
     x_o, y_o, x_g, y_g = (float(v) for v in np.ravel(values))
-    return cls(pickup_xy_m=(x_o, y_o), drop_xy_m=(x_g, y_g))
+    return cls(pickup_xy_m=(x_o, y_o), drop_xy_m=(x_g, y_g),
+               drop_error_m=float(drop_error_m))
 
 
 PHASES = ('takeoff', 'approach', 'scouting', 'alignment', 'descent', 'grasp',
@@ -56,13 +64,40 @@ class PlannerParameters:
   scouting_omega_rad_s: float = 2 * np.pi / 5.0
   scouting_min_time_s: float = 2.0
   scouting_max_turns: float = 1.5
+  # Circles flown (the first and re-surveys) before giving up on the payload.
+  max_surveys: int = 2
+  # How well a payload must be known, over how many agreeing frames: to
+  # leave the circle, and then, from above it, to descend.
   localized_detections: int = 4
-  localized_spread_m: float = 0.02
+  localized_sigma_m: float = 0.01
+  localized_width_sigma_frac: float = 0.04
+  localized_shape_agreement: float = 0.75
   alignment_settle_s: float = 0.8
+  # Waiting over the payload for that: at most this long, then a look from
+  # lower (depth noise falls with the square of range), then a re-survey.
+  alignment_max_wait_s: float = 4.0
+  alignment_looks: int = 2
+  look_lower_by_m: float = 0.2
+  payload_window: int = 6
   passage_view_distance_m: float = 1.2
   passage_search_back_off_m: float = 0.5
   passage_settle_s: float = 0.8
   passage_detections: int = 3
+  passage_sigma_m: float = 0.01
+  # Waiting for the passage: at most this long per look, and this many
+  # looks (each from a little nearer), then a refusal.
+  passage_max_wait_s: float = 8.0
+  passage_looks: int = 3
+  passage_look_closer_m: float = 0.2
+  passage_window: int = 8
+  # The passage is taken as narrower than seen by this many of its sigmas.
+  passage_width_sigmas: float = 1.0
+  # The drop zone's marker, looked for from beside the zone (the carried
+  # payload hides the floor below), from either side in turn.
+  marker_look_offset_m: float = 0.6
+  marker_detections: int = 2
+  marker_sigma_m: float = 0.02
+  marker_max_wait_s: float = 3.0
   # The tips meet the payload this fraction of its height above the floor:
   # below the middle, so the members cage it from underneath.
   contact_height_fraction: float = 0.35
@@ -90,10 +125,18 @@ class MissionPlanner:
     self.phase = None
     self._segment = None
     self._phase_start_s = 0.0
-    self._payload_detections = []
-    self._passage_detections = []
-    self.payload = None  # The accepted PayloadEstimate.
-    self.passage = None  # The accepted PassageEstimate.
+    # What the cameras have shown, combined over frames.
+    self.beliefs = beliefs_lib.Beliefs(self._p)
+    self._look_started_s = None  # When the current wait for frames began.
+    self._surveys = 0
+    self._payload_looks = 0
+    self._passage_looks = 0
+    self._marker_looks = 0
+    self._looking_for_marker = False
+    self.payload = None  # The accepted PayloadEstimate (fused).
+    self.passage = None  # The accepted PassageEstimate (fused).
+    self.drop_target_xy_m = None  # Where the payload is set down.
+    self.drop_source = None  # 'marker' (seen) or 'brief' (as told).
     self.abort_reason = None
     self.grasp_attempts = 0
     self.grasp_record = None  # The force check at lift-off.
@@ -112,7 +155,8 @@ class MissionPlanner:
     return self._segment.sample(time_s)
 
   def wants_down_camera(self):
-    return self.phase in ('approach', 'scouting', 'alignment')
+    return self.phase in ('approach', 'scouting', 'alignment') or (
+        self.phase == 'release' and self._looking_for_marker)
 
   def wants_front_camera(self):
     return self.phase in ('approach', 'scouting', 'alignment', 'transport')
@@ -133,12 +177,10 @@ class MissionPlanner:
     goal = np.array([home[0], home[1], self._p.flight_height_m])
     self._enter('takeoff', time_s, self._vertical(start, goal, time_s))
 
-  def step(self, time_s, payload_estimate, passage_estimate, tip_forces_n):
+  def step(self, time_s, payload_estimate, passage_estimate, tip_forces_n,
+           marker_estimate=None):
     """Advances the mission one control step; returns theta_m (rad)."""
-    if payload_estimate is not None:
-      self._payload_detections.append(payload_estimate)
-    if passage_estimate is not None:
-      self._passage_detections.append(passage_estimate)
+    self.beliefs.add(payload_estimate, passage_estimate, marker_estimate)
     getattr(self, f'_step_{self.phase}')(time_s, tip_forces_n)
     return self.grasp.command(time_s, tip_forces_n)
 
@@ -165,7 +207,7 @@ class MissionPlanner:
                                self._p.flight_height_m])
       self._next_stage(self._move(self._end_state(), circle_start, time_s))
     elif self._stage == 1 and self._finished(time_s):
-      self._payload_detections = []
+      self.beliefs.payload_track.reset()
       circle = trajectory.ScoutingCircle(
           self._brief.pickup_xy_m, self._scouting_radius_m,
           self._p.scouting_omega_rad_s, self._p.flight_height_m, time_s)
@@ -173,7 +215,7 @@ class MissionPlanner:
 
   def _safe_scouting_radius(self):
     """r_s, shrunk so that the open members stay clear of a seen barrier."""
-    passage = self._passage_estimate()
+    passage = self.beliefs.passage_guess()
     if passage is None:
       return self._p.scouting_radius_m
     room = (passage.entrance_x_m - self._p.barrier_clearance_m
@@ -183,19 +225,35 @@ class MissionPlanner:
 
   def _step_scouting(self, time_s, tip_forces_n):
     del tip_forces_n
-    localized = self._localized_payload()
+    localized = self.beliefs.known_payload()
     if (localized is not None
         and time_s - self._phase_start_s >= self._p.scouting_min_time_s):
       self._align(time_s, localized, self._segment.sample(time_s))
     elif self._segment.turns(time_s) > self._p.scouting_max_turns:
-      self._abort(time_s, 'payload_not_found')
+      self._survey_again_or_abort(time_s, 'payload_not_found')
 
-  def _align(self, time_s, estimate, start_state):
-    goal = np.array([*estimate.position_xy_m, self._p.alignment_height_m])
+  def _survey_again_or_abort(self, time_s, reason):
+    """Flies the scouting circle again from its start, or gives up."""
+    self._surveys += 1
+    if self._surveys >= self._p.max_surveys:
+      self._abort(time_s, reason)
+      return
+    self._payload_looks = 0
+    pickup = np.asarray(self._brief.pickup_xy_m, float)
+    circle_start = np.array([pickup[0], pickup[1] + self._scouting_radius_m,
+                             self._p.flight_height_m])
+    self._enter('approach', time_s,
+                self._move(self._segment.sample(time_s), circle_start, time_s,
+                           yaw_rad=0.0))
+    self._stage = 1
+
+  def _align(self, time_s, estimate, start_state, height_m=None):
+    height_m = self._p.alignment_height_m if height_m is None else height_m
+    goal = np.array([*estimate.position_xy_m, height_m])
     # The members sit at 0, 90, 180, 270 degrees: face the payload's sides.
     yaw = 0.0 if estimate.shape == 'sphere' else _nearest_quarter_turn(
         estimate.yaw_rad)
-    self._payload_detections = []
+    self._look_started_s = None
     self._enter('alignment', time_s,
                 self._move(start_state, goal, time_s, yaw_rad=yaw))
 
@@ -203,11 +261,17 @@ class MissionPlanner:
     del tip_forces_n
     if not self._finished(time_s, settle_s=self._p.alignment_settle_s):
       return
-    estimate = self._localized_payload(require_spread=False)
+    if self._look_started_s is None:
+      # Settled over it: judge it by frames taken from here only.
+      self._look_started_s = time_s
+      self.beliefs.payload_track.reset()
+    estimate = self.beliefs.known_payload()
     if estimate is None:
+      if time_s - self._look_started_s > self._p.alignment_max_wait_s:
+        self._look_at_payload_again(time_s)
       return  # Keep hovering until the camera has seen it from here.
     self.payload = estimate
-    passage = self._passage_estimate()
+    passage = self.beliefs.passage_guess()
     if estimate.width_m > self._p.max_payload_width_m:
       self._abort(time_s, 'payload_too_large_for_cage')
       return
@@ -217,6 +281,20 @@ class MissionPlanner:
     goal = np.array([*estimate.position_xy_m, self._grasp_height_m()])
     self._enter('descent', time_s,
                 self._vertical(self._end_state(), goal, time_s))
+
+  def _look_at_payload_again(self, time_s):
+    """From lower down, where depth is less noisy; then a new survey."""
+    self._payload_looks += 1
+    if self._payload_looks >= self._p.alignment_looks:
+      self._survey_again_or_abort(time_s, 'payload_not_localized')
+      return
+    fused, _ = self.beliefs.payload_track.fused()
+    here = self._end_state().position
+    xy = here[:2] if fused is None else fused.value[:2]
+    goal = np.array([*xy, here[2] - self._p.look_lower_by_m])
+    self._look_started_s = None
+    self._enter('alignment', time_s,
+                self._move(self._end_state(), goal, time_s))
 
   def _step_descent(self, time_s, tip_forces_n):
     del tip_forces_n
@@ -245,7 +323,7 @@ class MissionPlanner:
     del tip_forces_n
     if not self._finished(time_s, settle_s=0.3):
       return
-    passage = self._passage_estimate()
+    passage = self.beliefs.passage_guess()
     if passage is None:
       # Not seen yet: back off a little, facing the barrier, to widen the
       # front camera's view of its base.
@@ -255,7 +333,12 @@ class MissionPlanner:
       view_x = passage.entrance_x_m - self._p.passage_view_distance_m
       view_y = passage.centre_y_m
     goal = np.array([view_x, view_y, self._p.flight_height_m])
-    self._passage_detections = []
+    self._view_passage_from(time_s, goal)
+
+  def _view_passage_from(self, time_s, goal):
+    """Flies to a viewpoint, to judge the passage by frames from there."""
+    self.beliefs.passage_track.reset()
+    self._look_started_s = None
     # Face +x again: the front camera then looks straight at the passage,
     # and the closed members stand square to its walls.
     self._enter('transport', time_s,
@@ -264,25 +347,29 @@ class MissionPlanner:
 
   def _step_transport(self, time_s, tip_forces_n):
     del tip_forces_n
-    if not self._finished(time_s, settle_s=self._p.passage_settle_s):
+    p = self._p
+    if not self._finished(time_s, settle_s=p.passage_settle_s):
       return
-    if len(self._passage_detections) < self._p.passage_detections:
-      return  # Hover until the front camera has seen the passage.
-    passage = self._passage_estimate()
+    if self._look_started_s is None:
+      self._look_started_s = time_s
+    passage = self.beliefs.known_passage()
+    if passage is None:
+      # Hover until the front camera has seen the passage well enough.
+      if time_s - self._look_started_s > p.passage_max_wait_s:
+        self._look_at_passage_again(time_s)
+      return
     self.passage = passage
     if not self._passage_feasible(passage):
       self._abort(time_s, 'passage_too_narrow')
       return
     here = self._end_state().position
+    view_x = passage.entrance_x_m - p.passage_view_distance_m + (
+        self._passage_looks * p.passage_look_closer_m)
     aligned = abs(here[1] - passage.centre_y_m) < 0.02 and (
-        passage.entrance_x_m - here[0] < self._p.passage_view_distance_m + 0.2)
+        passage.entrance_x_m - here[0] < p.passage_view_distance_m + 0.2)
     if not aligned:  # First sight from afar: move to the proper viewpoint.
-      goal = np.array([passage.entrance_x_m - self._p.passage_view_distance_m,
-                       passage.centre_y_m, self._p.flight_height_m])
-      self._passage_detections = []
-      self._enter('transport', time_s,
-                  self._move(self._end_state(), goal, time_s, yaw_rad=0.0,
-                             carrying=True))
+      self._view_passage_from(time_s, np.array(
+          [view_x, passage.centre_y_m, p.flight_height_m]))
       return
     # Straight along the centre line until level with the drop zone: the
     # task keeps the zone clear of the exit, so the turn happens outside.
@@ -291,18 +378,79 @@ class MissionPlanner:
     self._enter('passage', time_s,
                 self._move(self._end_state(), through, time_s, carrying=True))
 
+  def _look_at_passage_again(self, time_s):
+    """A little nearer (or, if nothing was seen, farther back); then refuse."""
+    p = self._p
+    self._passage_looks += 1
+    if self._passage_looks >= p.passage_looks:
+      self._abort(time_s, 'passage_not_seen')
+      return
+    guess = self.beliefs.passage_guess()
+    here = self._end_state().position
+    if guess is None:
+      goal = here - np.array([p.passage_search_back_off_m, 0.0, 0.0])
+    else:
+      goal = np.array([guess.entrance_x_m - p.passage_view_distance_m
+                       + self._passage_looks * p.passage_look_closer_m,
+                       guess.centre_y_m, p.flight_height_m])
+    self._view_passage_from(time_s, goal)
+
   def _step_passage(self, time_s, tip_forces_n):
     del tip_forces_n
-    if self._finished(time_s):
-      over = np.array([*self._brief.drop_xy_m, self._p.flight_height_m])
-      self._enter('release', time_s,
-                  self._move(self._end_state(), over, time_s, carrying=True))
+    if not self._finished(time_s):
+      return
+    if self._brief.drop_error_m > 0:
+      self._look_for_marker(time_s)
+    else:
+      self._release_over(time_s, self._brief.drop_xy_m, 'brief')
+
+  def _look_for_marker(self, time_s):
+    """From beside the zone: the carried payload hides the floor below."""
+    side = 1.0 if self._marker_looks % 2 == 0 else -1.0
+    look = np.array([self._brief.drop_xy_m[0],
+                     self._brief.drop_xy_m[1]
+                     + side * self._p.marker_look_offset_m,
+                     self._p.flight_height_m])
+    self.beliefs.marker_track.reset()
+    self._looking_for_marker = True
+    self._look_started_s = None
+    self._enter('release', time_s,
+                self._move(self._end_state(), look, time_s, carrying=True))
+
+  def _release_over(self, time_s, target_xy_m, source):
+    self.drop_target_xy_m = np.asarray(target_xy_m, float)
+    self.drop_source = source
+    self._looking_for_marker = False
+    over = np.array([*self.drop_target_xy_m, self._p.flight_height_m])
+    self._enter('release', time_s,
+                self._move(self._end_state(), over, time_s, carrying=True))
+
+  def _step_marker_look(self, time_s):
+    p = self._p
+    if not self._finished(time_s, settle_s=0.3):
+      return
+    if self._look_started_s is None:
+      self._look_started_s = time_s
+      self.beliefs.marker_track.reset()
+    marker_xy = self.beliefs.known_marker_xy_m()
+    if marker_xy is not None:
+      self._release_over(time_s, marker_xy, 'marker')
+    elif time_s - self._look_started_s > p.marker_max_wait_s:
+      self._marker_looks += 1
+      if self._marker_looks < 2:
+        self._look_for_marker(time_s)  # From the other side.
+      else:
+        # Not seen from either side: the brief's centre is the best known.
+        self._release_over(time_s, self._brief.drop_xy_m, 'brief')
 
   def _step_release(self, time_s, tip_forces_n):
     """Over the zone, down until the payload nearly touches, then open."""
     del tip_forces_n
+    if self._looking_for_marker:
+      self._step_marker_look(time_s)
+      return
     if self._stage == 0 and self._finished(time_s, settle_s=0.3):
-      down = np.array([*self._brief.drop_xy_m, self._grasp_height_m()
+      down = np.array([*self.drop_target_xy_m, self._grasp_height_m()
                        + self._p.release_clearance_m])
       self._next_stage(self._vertical(self._end_state(), down, time_s))
     elif self._stage == 1 and self._finished(time_s, settle_s=0.4):
@@ -396,25 +544,6 @@ class MissionPlanner:
     tip_depth = c.tip_depth_at(c.theta_for_tip_radius(contact_radius))
     return tip_depth + self._p.contact_height_fraction * self.payload.height_m
 
-  def _localized_payload(self, require_spread=True):
-    detections = self._payload_detections[-self._p.localized_detections:]
-    if len(detections) < self._p.localized_detections:
-      return None
-    xy = np.array([d.position_xy_m for d in detections])
-    if require_spread and np.max(np.std(xy, axis=0)) > self._p.localized_spread_m:
-      return None
-    return _combine_payload(detections)
-
-  def _passage_estimate(self):
-    detections = self._passage_detections[-8:]
-    if not detections:
-      return None
-    return dataclasses.replace(
-        detections[-1],
-        width_m=float(np.median([d.width_m for d in detections])),
-        centre_y_m=float(np.median([d.centre_y_m for d in detections])),
-        entrance_x_m=float(np.median([d.entrance_x_m for d in detections])))
-
   def compact_width_m(self):
     """Width across the vehicle in the passage, closed on the payload.
 
@@ -430,24 +559,13 @@ class MissionPlanner:
                    tip_radius + c.tip_radius_m)
 
   def _passage_feasible(self, passage):
+    """Whether the compact frame fits the passage, as narrow as it may be."""
     open_width = 2 * self._calibration.closing_tip_radius_m[0]
+    narrowest = passage.width_m - (self._p.passage_width_sigmas
+                                   * passage.width_sigma_m)
     desired = grasp_lib.desired_footprint_width(
-        open_width, passage.width_m, self.grasp.parameters.delta_p_m)
+        open_width, narrowest, self.grasp.parameters.delta_p_m)
     return self.compact_width_m() <= desired
-
-
-def _combine_payload(detections):
-  """Median of recent detections; the shape by majority."""
-  shapes = [d.shape for d in detections]
-  shape = max(set(shapes), key=shapes.count)
-  return dataclasses.replace(
-      detections[-1],
-      position_xy_m=np.median([d.position_xy_m for d in detections], axis=0),
-      width_m=float(np.median([d.width_m for d in detections])),
-      length_m=float(np.median([d.length_m for d in detections])),
-      height_m=float(np.median([d.height_m for d in detections])),
-      yaw_rad=float(np.median([d.yaw_rad for d in detections])),
-      shape=shape)
 
 
 def _nearest_quarter_turn(yaw_rad):

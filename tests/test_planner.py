@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from agents import planner as planner_lib
-from agents.perception import PassageEstimate
-from agents.perception import PayloadEstimate
+from agents.perception_passage import PassageEstimate
+from agents.perception_payload import PayloadEstimate
 from entities.quadcopter import MorphingQuadcopter
 
 DT_S = 0.02
