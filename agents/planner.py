@@ -148,6 +148,11 @@ class MissionPlanner:
     return self._p
 
   @property
+  def brief(self):
+    """The `MissionBrief` the mission was started with."""
+    return self._brief
+
+  @property
   def done(self):
     return self.phase in ('done', 'landed')
 

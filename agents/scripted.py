@@ -17,7 +17,9 @@ import numpy as np
 
 from agents import control
 from agents import estimation
-from agents import perception
+from agents import perception_marker
+from agents import perception_passage
+from agents import perception_payload
 from agents import planner as planner_lib
 
 _OBS = 'quadcopter/'
@@ -32,6 +34,7 @@ class ScriptedAgent:
                gains=control.FlightGains(),
                estimator_tuning=estimation.EstimatorTuning()):
     self._calibration = calibration
+    self._data_sheet = data_sheet
     self._dt_s = control_timestep_s
     self._camera_latency_s = float(data_sheet.camera_latency_s)
     self.planner = planner_lib.MissionPlanner(calibration, planner_parameters)
@@ -108,29 +111,21 @@ class ScriptedAgent:
     if not self._started:
       self.planner.start(time_s, state.position,
                          planner_lib.MissionBrief.from_observation(
-                             obs['mission_brief']))
+                             obs['mission_brief'],
+                             self._data_sheet.drop_zone_brief_error_m))
       self._started = True
     # The cameras' frames are older than the state: look from where the
     # vehicle was when they were taken.
     seen_from = self.estimator.past_state(self._camera_latency_s)
     position, quaternion = seen_from.position, seen_from.quaternion
 
-    payload_estimate = passage_estimate = None
-    if self.planner.wants_down_camera():
-      frame = obs[_OBS + 'down_camera']
-      if self._is_new_frame(frame, '_last_down_frame'):
-        payload_estimate = perception.detect_payload(
-            frame, self._calibration.down_camera, position, quaternion)
-    if self.planner.wants_front_camera():
-      frame = obs[_OBS + 'front_camera']
-      if self._is_new_frame(frame, '_last_front_frame'):
-        passage_estimate = perception.detect_passage(
-            frame, self._calibration.front_camera, position, quaternion)
-
+    payload_estimate, passage_estimate, marker_estimate = self._look(
+        obs, position, quaternion)
     tip_forces = np.asarray(obs[_OBS + 'tip_forces'], float)
     phase_before, grasp_before = self.planner.phase, self.planner.grasp.status
     self.morph_command_rad = self.planner.step(
-        time_s, payload_estimate, passage_estimate, tip_forces)
+        time_s, payload_estimate, passage_estimate, tip_forces,
+        marker_estimate)
     self.reference = self.planner.reference(time_s)
     self._handle_load_change(phase_before, grasp_before)
 
@@ -182,6 +177,37 @@ class ScriptedAgent:
           / GRAVITY_M_S2)
       self.controller.altitude_integral = self._integral_before_grasp
       self._integral_before_grasp = None
+
+  def _look(self, obs, position, quaternion):
+    """What new camera frames show that the planner wants to know.
+
+    Returns the payload, passage and drop-zone marker estimates (None where
+    no new frame, or nothing, was seen).
+    """
+    sheet, brief = self._data_sheet, self.planner.brief
+    noise = dict(depth_noise_m_per_m2=sheet.depth_noise_m_per_m2)
+    payload = passage = marker = None
+    if self.planner.wants_down_camera():
+      image = obs[_OBS + 'down_camera']
+      if self._is_new_frame(image, '_last_down_frame'):
+        depth = obs[_OBS + 'down_camera_depth']
+        camera = self._calibration.down_camera
+        if self.planner.phase == 'release':
+          marker = perception_marker.detect_marker(
+              image, depth, camera, position, quaternion, brief.drop_xy_m,
+              brief.drop_error_m, **noise)
+        else:
+          payload = perception_payload.detect_payload(
+              image, depth, camera, position, quaternion, brief.pickup_xy_m,
+              image_noise_levels=sheet.camera_noise_sigma_levels, **noise)
+    if self.planner.wants_front_camera():
+      image = obs[_OBS + 'front_camera']
+      if self._is_new_frame(image, '_last_front_frame'):
+        passage = perception_passage.detect_passage(
+            image, obs[_OBS + 'front_camera_depth'],
+            self._calibration.front_camera, position, quaternion,
+            image_noise_levels=sheet.camera_noise_sigma_levels, **noise)
+    return payload, passage, marker
 
   def _is_new_frame(self, frame, attribute):
     """Cameras refresh slower than control; run perception on new frames only."""
