@@ -53,8 +53,12 @@ TEMPLATE, TEMPLATE_MASK = _template()
 
 
 def detect_marker(image, depth_m, camera, body_position, body_quaternion,
-                  brief_centre_xy_m, brief_error_m, depth_noise_m_per_m2=0.0):
-  """The marker's centre near the brief's, or None if it is not seen."""
+                  brief_centre_xy_m, brief_error_m, depth_noise_m_per_m2=0.0,
+                  pose_sigma_m=0.0):
+  """The marker's centre near the brief's, or None if it is not seen.
+
+  The pose estimate's error (`pose_sigma_m`) adds to the centre's sigma.
+  """
   frame = perception.see_floor(depth_m, camera, body_position,
                                body_quaternion, depth_noise_m_per_m2)
   if frame is None:
@@ -101,6 +105,7 @@ def detect_marker(image, depth_m, camera, body_position, body_quaternion,
   sigma = float(np.hypot(0.3 * GRID_M + 0.1 * pixel_m,
                          (1 - score) * (MARKER_OUTER_RADIUS_M
                                         - MARKER_INNER_RADIUS_M)))
+  sigma = float(np.hypot(sigma, pose_sigma_m))
   return MarkerEstimate(centre_xy_m=centre, sigma_m=sigma, score=score,
                         visible_fraction=float(visible[row, col]))
 

@@ -69,12 +69,16 @@ class PassageEstimate:
 
 
 def detect_passage(image, depth_m, camera, body_position, body_quaternion,
-                   depth_noise_m_per_m2=0.0, image_noise_levels=0.0):
+                   depth_noise_m_per_m2=0.0, image_noise_levels=0.0,
+                   pose_sigma_m=0.0):
   """The corridor seen by the front camera, or None if no gap is seen.
 
   None when the floor, the front face, either edge, or agreement between
-  an edge's rows is missing (an edge out of view or hidden).
+  an edge's rows is missing (an edge out of view or hidden). The pose
+  estimate's error (`pose_sigma_m`) moves the whole view: it adds to the
+  sigmas of the centre line and the entrance, not of the width.
   """
+  del image_noise_levels  # The unmixing's own error is within its floor.
   frame = perception.see_floor(depth_m, camera, body_position,
                                body_quaternion, depth_noise_m_per_m2)
   if frame is None:
@@ -154,9 +158,10 @@ def detect_passage(image, depth_m, camera, body_position, body_quaternion,
       width_m=left_y - right_y, centre_y_m=(left_y + right_y) / 2,
       entrance_x_m=entrance_x_m,
       width_sigma_m=float(np.hypot(*edge_sigma)),
-      centre_sigma_m=float(np.hypot(*edge_sigma) / 2),
+      centre_sigma_m=float(np.hypot(np.hypot(*edge_sigma) / 2,
+                                    pose_sigma_m)),
       entrance_sigma_m=float(np.hypot(face_sigma / np.sqrt(face.sum()),
-                                      0.005)),
+                                      np.hypot(0.005, pose_sigma_m))),
       rows=int(min(rows)))
 
 

@@ -83,14 +83,22 @@ class PayloadEstimate:
 
 def detect_payload(image, depth_m, camera, body_position, body_quaternion,
                    pickup_xy_m, depth_noise_m_per_m2=0.0,
-                   image_noise_levels=0.0):
-  """The object nearest the nominal pickup, or None if it is not wholly seen."""
+                   image_noise_levels=0.0, pose_sigma_m=0.0):
+  """The object nearest the nominal pickup, or None if it is not wholly seen.
+
+  `pose_sigma_m` is the pose estimate's horizontal error from one frame to
+  the next; it moves the whole view, so it adds to the position's sigma.
+  """
   frame = perception.see_floor(depth_m, camera, body_position,
                                body_quaternion, depth_noise_m_per_m2)
   if frame is None:
     return None
   objects, cut = detect_objects(image, frame, camera, image_noise_levels)
-  return nearest_object(objects, cut, pickup_xy_m)
+  payload = nearest_object(objects, cut, pickup_xy_m)
+  if payload is None or not pose_sigma_m:
+    return payload
+  return dataclasses.replace(payload, position_sigma_m=float(
+      np.hypot(payload.position_sigma_m, pose_sigma_m)))
 
 
 def detect_objects(image, frame, camera, image_noise_levels=0.0):

@@ -185,7 +185,8 @@ class ScriptedAgent:
     no new frame, or nothing, was seen).
     """
     sheet, brief = self._data_sheet, self.planner.brief
-    noise = dict(depth_noise_m_per_m2=sheet.depth_noise_m_per_m2)
+    noise = dict(depth_noise_m_per_m2=sheet.depth_noise_m_per_m2,
+                 pose_sigma_m=self._pose_sigma_m())
     payload = passage = marker = None
     if self.planner.wants_down_camera():
       image = obs[_OBS + 'down_camera']
@@ -208,6 +209,17 @@ class ScriptedAgent:
             self._calibration.front_camera, position, quaternion,
             image_noise_levels=sheet.camera_noise_sigma_levels, **noise)
     return payload, passage, marker
+
+  def _pose_sigma_m(self):
+    """How far the pose a frame is placed with may be off, frame to frame.
+
+    The position's white noise, and its attitude noise turning the view
+    about the camera (the floor fit takes out roll and pitch, not yaw) over
+    the half metre from the camera's foot where things are seen.
+    """
+    sheet = self._data_sheet
+    return float(np.hypot(sheet.position_noise_m,
+                          np.deg2rad(sheet.attitude_noise_deg) * 0.5))
 
   def _is_new_frame(self, frame, attribute):
     """Cameras refresh slower than control; run perception on new frames only."""
