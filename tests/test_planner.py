@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from agents import planner as planner_lib
+from agents.perception_marker import MarkerEstimate
 from agents.perception_passage import PassageEstimate
 from agents.perception_payload import PayloadEstimate
 from entities.quadcopter import MorphingQuadcopter
@@ -30,10 +31,15 @@ def _payload(width_m=0.2, xy=(2.05, -0.04)):
                          yaw_rad=0.1, pixel_area=300.0)
 
 
-def _fly(calibration, payload, passage, grip_force_n=4.0, duration_s=60.0):
-  """Steps the planner; returns the phases entered and the references."""
+def _fly(calibration, payload, passage, grip_force_n=4.0, duration_s=60.0,
+         brief=BRIEF, marker=None):
+  """Steps the planner; returns the phases entered and the references.
+
+  `payload`, `passage` and `marker` are what each camera frame shows: an
+  estimate, None, or a function of the frame's count giving either.
+  """
   planner = planner_lib.MissionPlanner(calibration)
-  planner.start(0.0, np.array([0.0, 0.0, 0.565]), BRIEF)
+  planner.start(0.0, np.array([0.0, 0.0, 0.565]), brief)
   phases, references, commands = [planner.phase], [], []
   grasp_started_s = None
   for step in range(int(duration_s / DT_S)):
@@ -46,11 +52,15 @@ def _fly(calibration, payload, passage, grip_force_n=4.0, duration_s=60.0):
                 and t - grasp_started_s > 1.0
                 and planner.grasp.status != 'open')
     forces = np.full(4, grip_force_n if touching else 0.0)
+    seen = lambda thing, wanted: (
+        (thing(step // 10) if callable(thing) else thing)
+        if camera_frame and wanted else None)
+    down = planner.wants_down_camera()
+    releasing = planner.phase == 'release'
     commands.append(planner.step(
-        t,
-        payload if camera_frame and planner.wants_down_camera() else None,
-        passage if camera_frame and planner.wants_front_camera() else None,
-        forces))
+        t, seen(payload, down and not releasing),
+        seen(passage, planner.wants_front_camera()), forces,
+        seen(marker, down and releasing)))
     references.append(planner.reference(t))
     if planner.phase != phases[-1]:
       phases.append(planner.phase)
@@ -155,3 +165,77 @@ def test_open_members_keep_clear_of_a_near_barrier(calibration):
       positions[airborne:, 2] < 1.2 - 1e-6)[0]
   reach_x = positions[:first_descent, 0].max() + open_reach
   assert reach_x <= entrance_x - 0.1 + 1e-6
+
+
+def test_a_payload_never_pinned_down_is_surveyed_again_then_refused(
+    calibration):
+  """Frames 8 cm apart never agree: a second circle, then a refusal."""
+  wobbly = lambda frame: _payload(xy=(2.0 + 0.08 * (frame % 2), 0.0))
+  planner, phases, _, _ = _fly(
+      calibration, wobbly,
+      PassageEstimate(width_m=0.6, centre_y_m=0.0, entrance_x_m=3.2))
+  assert phases.count('scouting') == planner.parameters.max_surveys
+  assert planner.abort_reason == 'payload_not_found'
+  assert 'grasp' not in phases
+  assert phases[-2:] == ['landing', 'landed']
+
+
+def test_a_passage_never_seen_is_refused_after_its_looks(calibration):
+  """Seen once before the grasp, never again: each wait ends, then a refusal."""
+  first = PassageEstimate(width_m=0.6, centre_y_m=0.0, entrance_x_m=3.2,
+                          width_sigma_m=0.005)
+  once = lambda frame: first if frame < 30 else None
+  planner, phases, _, _ = _fly(calibration, _payload(), once,
+                               duration_s=90.0)
+  assert 'lift' in phases and 'passage' not in phases
+  assert planner.abort_reason == 'passage_not_seen'
+  assert phases[-1] in ('landing', 'landed')
+
+
+def test_a_wide_passage_known_only_roughly_is_refused(calibration):
+  """Feasibility takes the passage as narrower by its uncertainty."""
+  p = planner_lib.PlannerParameters()
+  planner = planner_lib.MissionPlanner(calibration, p)
+  planner.payload = _payload()
+  sure = PassageEstimate(width_m=0.62, centre_y_m=0.0, entrance_x_m=3.2,
+                         width_sigma_m=0.001)
+  assert planner._passage_feasible(sure)
+  unsure = PassageEstimate(width_m=0.62, centre_y_m=0.0, entrance_x_m=3.2,
+                           width_sigma_m=0.2)
+  assert not planner._passage_feasible(unsure)
+
+
+INEXACT_BRIEF = planner_lib.MissionBrief(pickup_xy_m=(2.0, 0.0),
+                                         drop_xy_m=(5.0, 0.0),
+                                         drop_error_m=0.3)
+
+
+def test_the_drop_zone_marker_sets_where_the_payload_is_released(calibration):
+  marker = MarkerEstimate(centre_xy_m=np.array([5.15, -0.1]), sigma_m=0.005,
+                          score=0.9, visible_fraction=1.0)
+  planner, phases, references, _ = _fly(
+      calibration, _payload(),
+      PassageEstimate(width_m=0.6, centre_y_m=0.0, entrance_x_m=3.2),
+      brief=INEXACT_BRIEF, marker=marker)
+  assert tuple(phases) == PAPER_ORDER
+  assert planner.drop_source == 'marker'
+  np.testing.assert_allclose(planner.drop_target_xy_m, (5.15, -0.1))
+  # It looked from beside the zone, then released right over the marker.
+  positions = np.array([r.position for r in references])
+  assert np.any(np.abs(positions[:, 1] - 0.6) < 1e-6)
+  lowest = positions[np.argmin(np.where(positions[:, 0] > 4.5,
+                                        positions[:, 2], np.inf))]
+  np.testing.assert_allclose(lowest[:2], (5.15, -0.1), atol=1e-6)
+
+
+def test_without_a_marker_the_brief_is_the_drop_zone(calibration):
+  planner, phases, references, _ = _fly(
+      calibration, _payload(),
+      PassageEstimate(width_m=0.6, centre_y_m=0.0, entrance_x_m=3.2),
+      brief=INEXACT_BRIEF, duration_s=80.0)
+  assert tuple(phases) == PAPER_ORDER
+  assert planner.drop_source == 'brief'
+  np.testing.assert_allclose(planner.drop_target_xy_m, (5.0, 0.0))
+  # Looked from both sides first, each look with its limit.
+  y = np.array([r.position[1] for r in references])
+  assert np.any(np.abs(y - 0.6) < 1e-6) and np.any(np.abs(y + 0.6) < 1e-6)
