@@ -69,8 +69,7 @@ class PassageEstimate:
 
 
 def detect_passage(image, depth_m, camera, body_position, body_quaternion,
-                   depth_noise_m_per_m2=0.0, image_noise_levels=0.0,
-                   pose_sigma_m=0.0):
+                   depth_noise_m_per_m2=0.0, pose_sigma_m=0.0):
   """The corridor seen by the front camera, or None if no gap is seen.
 
   None when the floor, the front face, either edge, or agreement between
@@ -78,7 +77,6 @@ def detect_passage(image, depth_m, camera, body_position, body_quaternion,
   estimate's error (`pose_sigma_m`) moves the whole view: it adds to the
   sigmas of the centre line and the entrance, not of the width.
   """
-  del image_noise_levels  # The unmixing's own error is within its floor.
   frame = perception.see_floor(depth_m, camera, body_position,
                                body_quaternion, depth_noise_m_per_m2)
   if frame is None:

@@ -206,8 +206,7 @@ class ScriptedAgent:
       if self._is_new_frame(image, '_last_front_frame'):
         passage = perception_passage.detect_passage(
             image, obs[_OBS + 'front_camera_depth'],
-            self._calibration.front_camera, position, quaternion,
-            image_noise_levels=sheet.camera_noise_sigma_levels, **noise)
+            self._calibration.front_camera, position, quaternion, **noise)
     return payload, passage, marker
 
   def _pose_sigma_m(self):

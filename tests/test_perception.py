@@ -310,8 +310,7 @@ def _detect_passage(env, frame, position, quaternion, noisy):
   image, depth = frame
   return perception_passage.detect_passage(
       image, depth, env.task.calibration.front_camera, position, quaternion,
-      depth_noise_m_per_m2=DEPTH_NOISE_M_PER_M2 if noisy else 0.0,
-      image_noise_levels=IMAGE_NOISE_LEVELS if noisy else 0.0)
+      depth_noise_m_per_m2=DEPTH_NOISE_M_PER_M2 if noisy else 0.0)
 
 
 @pytest.mark.parametrize('width_m, length_m', [

@@ -110,8 +110,7 @@ def test_passage_in_varied_scenes(seed):
                                closed=True)
     estimate = perception_passage.detect_passage(
         image, depth, camera, position, quaternion,
-        depth_noise_m_per_m2=helpers.DEPTH_NOISE_M_PER_M2,
-        image_noise_levels=helpers.IMAGE_NOISE_LEVELS)
+        depth_noise_m_per_m2=helpers.DEPTH_NOISE_M_PER_M2)
     if estimate is not None:
       estimates.append(estimate)
   case = (seed, world, estimates)

@@ -297,7 +297,9 @@ _MISSING = object()
 def _instrumentation(timer, env):
   """What to wrap in `env`'s mission, as (owner, name) -> wrapper."""
   from agents import control  # pylint: disable=g-import-not-at-top
-  from agents import perception  # pylint: disable=g-import-not-at-top
+  from agents import perception_marker  # pylint: disable=g-import-not-at-top
+  from agents import perception_passage  # pylint: disable=g-import-not-at-top
+  from agents import perception_payload  # pylint: disable=g-import-not-at-top
   from agents import scripted  # pylint: disable=g-import-not-at-top
 
   patches = {}
@@ -324,9 +326,10 @@ def _instrumentation(timer, env):
 
   patches[(observable_base.Observable, 'observation_callable')] = (
       observation_callable)
-  for name in dir(perception):
-    if name.startswith('detect_') and callable(getattr(perception, name)):
-      wrap(perception, name, 'perception')
+  for module in (perception_payload, perception_passage, perception_marker):
+    for name in dir(module):
+      if name.startswith('detect_') and callable(getattr(module, name)):
+        wrap(module, name, 'perception')
   wrap(control.FlightController, '__call__', 'control')
   wrap(scripted.ScriptedAgent, 'step', 'agent_other')
   wrap(type(env), 'reset', 'reset')
