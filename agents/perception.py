@@ -41,6 +41,7 @@ MAX_TILT_CORRECTION_RAD = np.deg2rad(8.0)
 # Farther floor is left out of the fit: there the depth buffer's own
 # resolution (centimetres at 7 m) and the noise (k d^2) swamp it.
 MAX_FLOOR_RANGE_M = 4.0
+FIT_STRIDE = 3
 
 
 def rotation_from_quaternion(quaternion):
@@ -130,22 +131,31 @@ def see_floor(depth_m, camera, body_position, body_quaternion,
   # Points relative to the camera centre, in world axes.
   relative = (depth[..., None] * _unit_depth_rays(camera)) @ camera_to_world.T
   sigma = depth_sigma_m(depth, depth_noise_m_per_m2)
-  z = relative[..., 2] + centre[2]
-  in_range = depth < MAX_FLOOR_RANGE_M
-  floor = in_range & (np.abs(z) < FLOOR_SEARCH_M + FLOOR_SIGMAS * sigma)
+  # The plane is fitted to every third pixel each way (about 1400 of
+  # them, plenty for three numbers), then the floor is marked in full.
+  sample = (slice(1, None, FIT_STRIDE), slice(1, None, FIT_STRIDE))
+  rel, sig = relative[sample].reshape(-1, 3), sigma[sample].ravel()
+  in_range = depth[sample].ravel() < MAX_FLOOR_RANGE_M
+  floor = in_range & (np.abs(rel[:, 2] + centre[2])
+                      < FLOOR_SEARCH_M + FLOOR_SIGMAS * sig)
+  design = np.column_stack([rel[:, :2], np.ones(len(rel))])
   plane = None
   for _ in range(3):
     if floor.mean() < MIN_FLOOR_FRACTION:
       return None
-    # z = a x + b y + c over the floor points, relative to the camera.
-    xy = relative[floor][:, :2]
-    design = np.column_stack([xy, np.ones(len(xy))])
-    plane, *_ = np.linalg.lstsq(design, relative[floor][:, 2], rcond=None)
-    residual = relative[..., 2] - relative[..., :2] @ plane[:2] - plane[2]
+    # z = a x + b y + c over the floor points, relative to the camera, by
+    # its normal equations.
+    a = design[floor]
+    plane = np.linalg.solve(a.T @ a, a.T @ rel[floor, 2])
+    residual = rel[:, 2] - design @ plane
     floor = in_range & (
-        np.abs(residual) < FLOOR_TOLERANCE_M + FLOOR_SIGMAS * sigma)
+        np.abs(residual) < FLOOR_TOLERANCE_M + FLOOR_SIGMAS * sig)
   if floor.mean() < MIN_FLOOR_FRACTION:
     return None
+  full_residual = (relative[..., 2] - relative[..., :2] @ plane[:2]
+                   - plane[2])
+  floor = (depth < MAX_FLOOR_RANGE_M) & (
+      np.abs(full_residual) < FLOOR_TOLERANCE_M + FLOOR_SIGMAS * sigma)
   normal = np.array([-plane[0], -plane[1], 1.0])
   normal /= np.linalg.norm(normal)
   tilt = float(np.arccos(np.clip(normal[2], -1.0, 1.0)))

@@ -106,21 +106,21 @@ def detect_passage(image, depth_m, camera, body_position, body_quaternion,
   nearer = ~face & ~beyond & ~floor_before
 
   rgb = np.asarray(image, dtype=np.float32)
-  lefts, rights = [], []
-  for row in np.nonzero(face.any(axis=1))[0]:
-    edges = _row_edges(face[row], beyond[row], nearer[row], rgb[row])
-    if edges is None:
-      continue
-    left_col, right_col = edges
-    lefts.append((row, left_col))
-    rights.append((row, right_col))
-  if min(len(lefts), len(rights)) < MIN_EDGE_ROWS:
+  gaps = [(row, *edges) for row in np.nonzero(face.any(axis=1))[0]
+          if (edges := _row_gap(face[row], beyond[row], nearer[row]))]
+  if len(gaps) < MIN_EDGE_ROWS:
     return None
+  gap_rows, last_left, last_right = np.array(gaps).T
+  # Each edge's five pixels outward from the face, then placed within.
+  outward = np.arange(-2, 3)
+  lefts = (gap_rows, last_left + _edge_offsets(
+      rgb[gap_rows[:, None], last_left[:, None] + outward]))
+  rights = (gap_rows, last_right - _edge_offsets(
+      rgb[gap_rows[:, None], last_right[:, None] - outward]))
   edge_y, edge_sigma, rows = [], [], []
   inner = wall & (x > entrance_x_m + tolerance) & (
       x < entrance_x_m + MAX_SIDE_FACE_DEPTH_M)
-  for samples in (lefts, rights):
-    rows_px, cols_px = np.array(samples).T
+  for rows_px, cols_px in (lefts, rights):
     rays = perception.pixel_rays(camera, frame.camera_to_world, cols_px,
                                  rows_px)
     t = (entrance_x_m - frame.centre_m[0]) / rays[:, 0]
@@ -178,11 +178,11 @@ def _side_face_y(points, inner, edge_y):
   return median_y, float(np.median(np.abs(y - median_y))), int(y.size)
 
 
-def _row_edges(face, beyond, nearer, rgb):
-  """Sub-pixel columns of the gap's two edges in one image row, or None.
+def _row_gap(face, beyond, nearer):
+  """The last face pixels (columns) either side of one row's gap, or None.
 
   The gap is the widest run of non-face pixels with face on both sides,
-  every pixel of it beyond the face; the two face pixels on each side and
+  every pixel of it beyond the face; the three face pixels on each side and
   the two gap pixels by each edge are needed to unmix its colours.
   """
   cols = np.nonzero(face)[0]
@@ -192,7 +192,7 @@ def _row_edges(face, beyond, nearer, rgb):
   k = int(np.argmax(steps))
   if steps[k] < 5:
     return None
-  left, right = int(cols[k]), int(cols[k + 1])  # Last face pixels.
+  left, right = int(cols[k]), int(cols[k + 1])
   if left < 2 or right + 2 >= face.size:
     return None
   gap = slice(left + 1, right)
@@ -200,28 +200,26 @@ def _row_edges(face, beyond, nearer, rgb):
     return None
   if not (face[left - 2:left + 1].all() and face[right:right + 3].all()):
     return None
-  left_edge = _edge_within(rgb[left - 2:left + 3], left)
-  right_edge = _edge_within(rgb[right + 2:right - 3:-1], right, flip=True)
-  return left_edge, right_edge
+  return left, right
 
 
-def _edge_within(colours, last_face_col, flip=False):
-  """The face's edge between pixel `last_face_col` and the next one out.
+def _edge_offsets(colours):
+  """How far (0-1 pixel) each face's edge lies past its last face pixel.
 
-  `colours` are five pixels along the row, outward: two of face, the last
-  face pixel, the first pixel beyond, one more beyond. The face covers the
-  last face pixel by c1 and the next by c2 (each the pixel's place between
-  the face's colour and the colour beyond); its edge is then c1 + c2 - 0.5
-  pixels past the last face pixel's centre (0 to 1, as depth saw the one
-  centre on the face and the other off it).
+  `colours` (N, 5, 3) are five pixels along a row, outward: two of face,
+  the last face pixel, the first pixel beyond, one more beyond. The face
+  covers the last face pixel by c1 and the next by c2 (each the pixel's
+  place between the face's colour and the colour beyond); its edge is then
+  c1 + c2 - 0.5 pixels past the last face pixel's centre (0 to 1, as depth
+  saw the one centre on the face and the other off it). Where the two
+  colours are too alike, half way.
   """
-  face_colour = colours[:2].mean(axis=0)
-  beyond_colour = colours[4]
+  face_colour = colours[:, :2].mean(axis=1)
+  beyond_colour = colours[:, 4]
   step = face_colour - beyond_colour
-  contrast2 = float(step @ step)
-  if contrast2 < MIN_CONTRAST_LEVELS ** 2:
-    offset = 0.5
-  else:
-    share = np.clip((colours[2:4] - beyond_colour) @ step / contrast2, 0, 1)
-    offset = float(np.clip(share.sum() - 0.5, 0.0, 1.0))
-  return last_face_col - offset if flip else last_face_col + offset
+  contrast2 = np.sum(step * step, axis=-1)
+  share = np.clip(np.einsum('nkc,nc->nk', colours[:, 2:4]
+                            - beyond_colour[:, None], step)
+                  / np.maximum(contrast2, 1.0)[:, None], 0.0, 1.0)
+  offset = np.clip(share.sum(axis=1) - 0.5, 0.0, 1.0)
+  return np.where(contrast2 < MIN_CONTRAST_LEVELS ** 2, 0.5, offset)
