@@ -75,13 +75,13 @@ def test_distractors_are_seen_and_ignored():
     shown = [xy for xy in env.physics.bind(
         env.task.arena.scenery.distractors).xpos if xy[2] > -1.0]
     near = [xy[:2] for xy in shown
-            if np.linalg.norm(xy[:2] - truth_xy) < 1.8]
+            if np.linalg.norm(xy[:2] - truth_xy) < 2.4]
     if not near:
       continue
     crowded += 1
     # The image's long side (the body's y) along the line between them.
     line = near[0] - truth_xy
-    position = (*((truth_xy + near[0]) / 2), 1.6)
+    position = (*((truth_xy + near[0]) / 2), 1.8)
     quaternion = helpers._quaternion(np.arctan2(line[1], line[0]) - np.pi / 2)
     image, depth = helpers._view(env, 'down', position, quaternion)
     floor = perception.see_floor(depth, camera, position, quaternion, 0.0)
