@@ -26,7 +26,7 @@ SEARCH_MARGIN_M = 0.1
 # Floor cells under something standing higher than this are hidden.
 HIDDEN_ABOVE_M = 0.03
 # A match needs this correlation and this share of the marker in view.
-MIN_SCORE = 0.6
+MIN_SCORE = 0.7
 MIN_VISIBLE_FRACTION = 0.5
 
 
