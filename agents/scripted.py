@@ -120,7 +120,7 @@ class ScriptedAgent:
     position, quaternion = seen_from.position, seen_from.quaternion
 
     payload_estimate, passage_estimate, marker_estimate = self._look(
-        obs, position, quaternion)
+        obs, position, quaternion, _pose_sigma_m(seen_from))
     tip_forces = np.asarray(obs[_OBS + 'tip_forces'], float)
     phase_before, grasp_before = self.planner.phase, self.planner.grasp.status
     self.morph_command_rad = self.planner.step(
@@ -178,7 +178,7 @@ class ScriptedAgent:
       self.controller.altitude_integral = self._integral_before_grasp
       self._integral_before_grasp = None
 
-  def _look(self, obs, position, quaternion):
+  def _look(self, obs, position, quaternion, pose_sigma_m):
     """What new camera frames show that the planner wants to know.
 
     Returns the payload, passage and drop-zone marker estimates (None where
@@ -186,7 +186,7 @@ class ScriptedAgent:
     """
     sheet, brief = self._data_sheet, self.planner.brief
     noise = dict(depth_noise_m_per_m2=sheet.depth_noise_m_per_m2,
-                 pose_sigma_m=self._pose_sigma_m())
+                 pose_sigma_m=pose_sigma_m)
     payload = passage = marker = None
     if self.planner.wants_down_camera():
       image = obs[_OBS + 'down_camera']
@@ -209,17 +209,6 @@ class ScriptedAgent:
             self._calibration.front_camera, position, quaternion, **noise)
     return payload, passage, marker
 
-  def _pose_sigma_m(self):
-    """How far the pose a frame is placed with may be off, frame to frame.
-
-    The position's white noise, and its attitude noise turning the view
-    about the camera (the floor fit takes out roll and pitch, not yaw) over
-    the half metre from the camera's foot where things are seen.
-    """
-    sheet = self._data_sheet
-    return float(np.hypot(sheet.position_noise_m,
-                          np.deg2rad(sheet.attitude_noise_deg) * 0.5))
-
   def _is_new_frame(self, frame, attribute):
     """Cameras refresh slower than control; run perception on new frames only."""
     previous = getattr(self, attribute)
@@ -227,3 +216,14 @@ class ScriptedAgent:
       return False
     setattr(self, attribute, np.array(frame, copy=True))
     return True
+
+
+def _pose_sigma_m(state):
+  """How far the estimated pose a frame is placed with may be off.
+
+  The horizontal position's sigma, and the yaw's turning the view about the
+  camera (the floor fit takes out roll and pitch, not yaw) over the half
+  metre from the camera's foot where things are seen.
+  """
+  return float(np.hypot(np.max(state.position_std_m[:2]),
+                        state.attitude_std_rad[2] * 0.5))
