@@ -6,7 +6,8 @@ seed draws another scene. Frames are rendered from the scene with the
 vehicle placed by hand; the test adds depth noise (0.01 m per m^2 of range)
 and image noise of sigma 8 of 255. Bars: payload within 0.03 m and 10 % of
 its size with its shape right and the distractors ignored, passage width
-within 0.03 m, drop zone centre within 0.05 m.
+within 0.03 m, drop zone centre within 0.05 m. The preset's camera mount
+errors are in the scene: the calibration the agent holds is nominal.
 """
 
 import numpy as np
@@ -120,8 +121,12 @@ def test_passage_in_varied_scenes(seed):
       [(e.width_sigma_m, e.centre_sigma_m) for e in estimates], (0.01, 0.01))
   assert abs(fused.value[0] - world.corridor_width_m) <= (
       helpers.WIDTH_TOLERANCE_M), case
+  # The camera's true mount is turned by up to 1 degree about each axis;
+  # the floor fit takes out what tilts the floor, not the turn about the
+  # vertical, which moves the whole view by up to 2.5 cm at 1.4 m. The width
+  # does not move with it.
   assert abs(fused.value[1] - world.corridor_centre_y_m) <= (
-      helpers.WIDTH_TOLERANCE_M), case
+      helpers.WIDTH_TOLERANCE_M + 0.025), case
 
 
 @pytest.mark.parametrize('seed', SEEDS)
