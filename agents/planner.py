@@ -80,6 +80,10 @@ class PlannerParameters:
   look_lower_by_m: float = 0.2
   payload_window: int = 6
   passage_view_distance_m: float = 1.2
+  # A view this close to the centre line is as good as on it: closer than
+  # the pose estimate's drift between two views (5 cm in harsh conditions),
+  # so it does not chase its own estimate.
+  passage_view_tolerance_m: float = 0.05
   passage_search_back_off_m: float = 0.5
   passage_settle_s: float = 0.8
   passage_detections: int = 3
@@ -370,7 +374,8 @@ class MissionPlanner:
     here = self._end_state().position
     view_x = passage.entrance_x_m - p.passage_view_distance_m + (
         self._passage_looks * p.passage_look_closer_m)
-    aligned = abs(here[1] - passage.centre_y_m) < 0.02 and (
+    aligned = abs(here[1] - passage.centre_y_m) < (
+        p.passage_view_tolerance_m) and (
         passage.entrance_x_m - here[0] < p.passage_view_distance_m + 0.2)
     if not aligned:  # First sight from afar: move to the proper viewpoint.
       self._view_passage_from(time_s, np.array(
@@ -435,8 +440,9 @@ class MissionPlanner:
     if not self._finished(time_s, settle_s=0.3):
       return
     if self._look_started_s is None:
+      # Frames from the way here count too: each is placed with the pose
+      # it was taken from.
       self._look_started_s = time_s
-      self.beliefs.marker_track.reset()
     marker_xy = self.beliefs.known_marker_xy_m()
     if marker_xy is not None:
       self._release_over(time_s, marker_xy, 'marker')
