@@ -1,4 +1,4 @@
-"""The environment the tasks run in: composer's, with a leaner physics step.
+"""The environment the tasks run in: composer's, with less Python per step.
 
 dm_control's `Physics.step` does `mj_step2; mj_step1` (the legacy step, which
 leaves positions, velocities and contacts in step with the new state) inside
@@ -15,16 +15,16 @@ Physics and a second rendering context for the same model. `Environment`
 compares the model's XML with the one it compiled and keeps the Physics
 when they match.
 
-`Updater` plans the samples of delayed and slow observables (the noisy pose
-estimate, the cameras) without composer's search for unseen samples, which
-cannot find any there; the observations are the same.
+Its observation updater is `observation_updater.Updater`: composer's
+readings, bit for bit, with less bookkeeping every physics step.
 """
 
 import mujoco
 import numpy as np
 from dm_control import composer
 from dm_control import mjcf
-from dm_control.composer import observation
+
+from morph_tasks import observation_updater
 
 _RK4 = int(mujoco.mjtIntegrator.mjINT_RK4)
 
@@ -57,44 +57,9 @@ class Physics(mjcf.Physics):
       self._warnings[:] = counts_after
 
 
-class Updater(observation.Updater):
-  """composer's observation updater, planning regular samples directly.
-
-  For an observable with a delay or a slow rate, composer plans each
-  control step's samples and then searches them for ones no read will see
-  (`Buffer.drop_unobserved_upcoming_items`): for a delayed pose reading
-  that search costs more than the reading. With a buffer of one, a fixed
-  delay and an update interval of whole control steps, no sample can go
-  unseen (the reads come one control step apart, a sample is the latest
-  for one interval), so the search finds nothing and is skipped here. The
-  schedules, and so the observations, are the same.
-  """
-
-  def prepare_for_next_control_step(self):
-    steps_per_control = self._physics_steps_per_control_step
-    searched = []
-    for enabled in self._enabled_list:
-      interval, delay = enabled.update_interval, enabled.delay
-      if (callable(interval) or callable(delay) or enabled.buffer_size != 1
-          or interval % steps_per_control
-          or (interval == 1 and delay == 0)):
-        searched.append(enabled)
-        continue
-      schedule = enabled.update_schedule
-      last = schedule[-1][0] if schedule else self._step_counter
-      while last < self._step_counter + 2 * steps_per_control:
-        last += interval
-        schedule.append((last, delay))
-    # composer's own planning for the rest.
-    enabled_list, self._enabled_list = self._enabled_list, searched
-    try:
-      super().prepare_for_next_control_step()
-    finally:
-      self._enabled_list = enabled_list
-
-
 class Environment(composer.Environment):
-  """`composer.Environment` stepping the `Physics` above.
+  """`composer.Environment` stepping the `Physics` above, observed by
+  `observation_updater.Updater`.
 
   Takes composer's arguments by keyword.
   """
@@ -104,15 +69,9 @@ class Environment(composer.Environment):
     self._keep_unchanged_model = not kwargs.get(
         'recompile_mjcf_every_episode', True)
     self._compiled_source = None
+    # Schedule plans, shared by the updater of every compiled model.
+    self._observation_plans = {}
     super().__init__(task, **kwargs)
-
-  def _make_observation_updater(self):
-    # composer.Environment._make_observation_updater, with `Updater` above.
-    return Updater(
-        self._task.observables, self._task.physics_steps_per_control_step,
-        self._strip_singleton_obs_buffer_dim,
-        self._delayed_observation_padding
-        == composer.ObservationPadding.INITIAL_VALUE)
 
   def _recompile_physics(self):
     mjcf_model = self._task.root_entity.mjcf_model
@@ -128,3 +87,14 @@ class Environment(composer.Environment):
     self._physics = Physics.from_mjcf_model(mjcf_model)
     self._physics.legacy_step = self._legacy_step
     self._compiled_source = source
+
+  def _make_observation_updater(self):
+    # composer.Environment._make_observation_updater, with this project's
+    # updater.
+    pad_with_initial_value = (
+        self._delayed_observation_padding
+        == composer.ObservationPadding.INITIAL_VALUE)
+    return observation_updater.Updater(
+        self._task.observables, self._task.physics_steps_per_control_step,
+        self._strip_singleton_obs_buffer_dim, pad_with_initial_value,
+        plans=self._observation_plans)

@@ -11,7 +11,7 @@ from dm_control.composer import observation
 import morph_tasks
 from entities import sensor_models
 from entities import sensor_observables
-from morph_tasks import environment
+from morph_tasks import observation_updater
 from morph_tasks import sensing
 
 _OBS = 'quadcopter/'
@@ -498,12 +498,12 @@ def test_data_sheet_describes_the_marker_and_the_cameras():
 
 
 def test_updater_plans_the_same_observations_as_composers():
-  """The environment's `Updater` skips a search; the readings are equal."""
+  """The environment's `Updater` trims composer's; the readings are equal."""
   runs = []
-  for updater_class in (environment.Updater, observation.Updater):
+  for updater_class in (observation_updater.Updater, observation.Updater):
     env = morph_tasks.load('paper_box', seed=0, conditions='harsh')
     env.reset()
-    assert isinstance(env._observation_updater, environment.Updater)  # pylint: disable=protected-access
+    assert isinstance(env._observation_updater, observation_updater.Updater)  # pylint: disable=protected-access
     env._observation_updater = updater_class(  # pylint: disable=protected-access
         env.task.observables, env.task.physics_steps_per_control_step,
         True, True)

@@ -1,0 +1,173 @@
+"""Composer's observation updater with its per-step bookkeeping trimmed.
+
+`composer.observation.Updater` runs every physics step and every control
+step, and on this task its bookkeeping costs about as much as the
+observations it takes. `Updater` here gives the same observations, bit for
+bit, the same calls in the same order (so corruptors and variations draw the
+same random numbers), with less Python around them:
+
+- `update` (every physics step) returns at once while no observable is due,
+  instead of looking at every observable's schedule: most steps of a control
+  step take no observation at all.
+- `prepare_for_next_control_step` plans each observable's next updates and
+  drops the ones no read will see (the costly part, for observables with a
+  delay or an update interval). For an observable whose interval and delay
+  are plain numbers the plan depends only on where the schedule and the
+  buffered readings stand relative to the current step, so it is computed
+  once for each such situation and then looked up. Variations (callables)
+  are drawn every time, as composer does.
+- An observable without delay whose buffer holds one reading, read without
+  a buffer dimension (this project's environment strips it), keeps just that
+  reading instead of composer's deques of in-flight observations.
+- `get_observation` reads a flat list made at reset.
+
+Written against dm_control 1.0.52's updater and buffer (setup.cfg pins it):
+it reads their private fields.
+"""
+
+import numpy as np
+from dm_control.composer.observation import obs_buffer
+from dm_control.composer.observation import updater as updater_lib
+
+# Plans kept per shared cache before it is emptied: a memory bound only. A
+# fixed interval and delay give a few dozen situations at most.
+_MAX_PLANS = 4096
+
+
+class _LatestReading(obs_buffer.Buffer):
+  """A `Buffer` of size one, no delay, no buffer dimension: the last value.
+
+  `read` gives what composer's buffer gives there: a copy of the last value
+  inserted, as inserted (`np.array(value)`). Its deque of pending readings
+  stays empty, so composer's schedule planning sees the same buffer.
+  """
+
+  def __init__(self, buffer, latest):
+    super().__init__(buffer_size=1, shape=buffer.shape, dtype=buffer.dtype,
+                     strip_singleton_buffer_dim=True)
+    self._latest = latest
+
+  def insert(self, timestamp, delay, value):
+    del timestamp  # The last value is all a buffer of one ever gives.
+    if delay != 0:
+      raise ValueError(f'a buffer without delay got delay={delay!r}')
+    self._latest = np.array(value)
+
+  def read(self, current_time):
+    del current_time
+    return self._latest.copy()
+
+
+class Updater(updater_lib.Updater):
+  """`composer.observation.Updater`, the same readings with less overhead.
+
+  `plans` is a dict shared by the updaters of one environment (each
+  recompile makes a new updater), so a plan outlives the model it was made
+  for; a plan depends on no model.
+  """
+
+  def __init__(self, observables, physics_steps_per_control_step=1,
+               strip_singleton_buffer_dim=False,
+               pad_with_initial_value=False, plans=None):
+    super().__init__(observables, physics_steps_per_control_step,
+                     strip_singleton_buffer_dim, pad_with_initial_value)
+    self._plans = {} if plans is None else plans
+    self._next_due_step = -np.inf
+    self._flat = None
+
+  def reset(self, physics, random_state):
+    super().reset(physics, random_state)
+    for enabled in self._enabled_list:
+      buffer = enabled.buffer
+      if (buffer._has_buffer_dim  # pylint: disable=protected-access
+          or enabled.buffer_size != 1 or enabled.delay != 0):
+        continue
+      # The reading the reset took, as composer's buffer holds it.
+      latest = buffer._arrived_deque[-1].value  # pylint: disable=protected-access
+      enabled.buffer = _LatestReading(buffer, latest)
+    self._flat = None if self._is_nested else [
+        (name, enabled.buffer, enabled.observable.aggregator)
+        for name, enabled in self._enabled_structure.items()]
+    self._next_due_step = -np.inf  # Until the first plan.
+
+  def prepare_for_next_control_step(self):
+    if self._enabled_structure is None:
+      raise RuntimeError('`reset` must be called before `before_step`.')
+    steps = self._physics_steps_per_control_step
+    counter = self._step_counter
+    for enabled in self._enabled_list:
+      if (enabled.update_interval == updater_lib.DEFAULT_UPDATE_INTERVAL
+          and enabled.delay == updater_lib.DEFAULT_DELAY
+          and enabled.buffer_size < steps):
+        # Composer's plan for an observable read every step: its last
+        # `buffer_size` steps of the control step.
+        for i in reversed(range(enabled.buffer_size)):
+          enabled.update_schedule.append((counter + steps - i,
+                                          updater_lib.DEFAULT_DELAY))
+      elif callable(enabled.update_interval) or callable(enabled.delay):
+        _plan(enabled, counter, steps)
+      else:
+        self._planned(enabled, counter, steps)
+    self._next_due_step = self._earliest_scheduled_step()
+
+  def _planned(self, enabled, counter, steps):
+    """`_plan` for a fixed interval and delay, looked up where seen before."""
+    schedule = enabled.update_schedule
+    pending = enabled.buffer._pending_deque  # pylint: disable=protected-access
+    key = (enabled.update_interval, enabled.delay, enabled.buffer_size, steps,
+           counter % steps,
+           tuple((t - counter, d) for t, d in schedule),
+           tuple((o.timestamp - counter, o.delay) for o in pending))
+    plan = self._plans.get(key)
+    if plan is None:
+      _plan(enabled, counter, steps)
+      if len(self._plans) >= _MAX_PLANS:
+        self._plans.clear()
+      self._plans[key] = tuple((t - counter, d) for t, d in schedule)
+    else:
+      schedule.clear()
+      schedule.extend((counter + t, d) for t, d in plan)
+
+  def _earliest_scheduled_step(self):
+    steps = [enabled.update_schedule[0][0] for enabled in self._enabled_list
+             if enabled.update_schedule]
+    return min(steps) if steps else np.inf
+
+  def update(self):
+    # Composer's update takes an observable when the head of its schedule is
+    # this step. Before the earliest head no observable is due.
+    if self._step_counter + 1 < self._next_due_step:
+      self._step_counter += 1
+      return
+    super().update()
+    self._next_due_step = self._earliest_scheduled_step()
+
+  def get_observation(self):
+    if self._flat is None:
+      return super().get_observation()
+    counter = self._step_counter
+    out = type(self._enabled_structure)()
+    for name, buffer, aggregator in self._flat:
+      value = buffer.read(counter)
+      out[name] = aggregator(value) if aggregator else value
+    return out
+
+
+def _plan(enabled, counter, steps):
+  """Composer's plan for an observable with a delay or an update interval.
+
+  The schedule runs two control steps ahead; the updates that no read will
+  see are dropped. As `Updater.prepare_for_next_control_step` in dm_control
+  1.0.52 does it.
+  """
+  schedule = enabled.update_schedule
+  last_scheduled_step = schedule[-1][0] if schedule else counter
+  max_step = counter + 2 * steps
+  while last_scheduled_step < max_step:
+    next_step = last_scheduled_step + updater_lib._call_if_callable(  # pylint: disable=protected-access
+        enabled.update_interval)
+    next_delay = updater_lib._call_if_callable(enabled.delay)  # pylint: disable=protected-access
+    schedule.append((next_step, next_delay))
+    last_scheduled_step = next_step
+  enabled.buffer.drop_unobserved_upcoming_items(schedule, steps)
+
