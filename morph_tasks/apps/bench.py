@@ -2,8 +2,10 @@
 
     morph-bench                               # paper_box, 3 repetitions
     morph-bench --task=paper_sphere --repetitions=5 --output=bench.json
+    morph-bench --missions=realistic --sweep_trials=0   # a quick look
 
-In one process pinned to one CPU it measures:
+In one run, the ideal world beside the realistic one (conditions presets,
+SPEC.md section 8). Pinned to one CPU it measures:
   raw      `mujoco.mj_step` on copies of the task's compiled MjModel/MjData,
            at the task's physics step: the limit.
   env      the composer environment stepping uniform random actions with the
@@ -11,32 +13,43 @@ In one process pinned to one CPU it measures:
            second, and its ratio to raw. Raw replays the same actions from the
            same start, resetting where the environment's episodes ended, so
            both integrate the same kind of motion. Under the ideal
-           conditions, then the same under the `realistic` preset, taking
-           turns each repetition, and the realistic step's time over the
-           ideal's.
-  mission  a full scripted mission with vision: wall time, real-time factor
-           (simulated s per wall s) and the split of wall time between
-           physics, task hooks, observation updates, camera rendering,
-           perception, control, the rest of the agent, resets and the rest.
+           conditions, then the same under the `realistic` preset (whose raw
+           steps the realistic model: fluid drag, rotor lag), taking turns
+           each repetition, and the realistic step's time over the ideal's.
+  missions a full scripted mission with vision under each of --missions
+           (`ideal`, `realistic`, and `realistic_cameras_10_5_hz`: realistic
+           with the down camera at 10 Hz and the front camera at 5 Hz):
+           wall time, real-time factor (simulated s per wall s) and the split
+           of wall time between physics, task hooks (the world's
+           disturbances among them), observation updates, sensor noise,
+           camera rendering, perception, control, the rest of the agent,
+           resets and the rest.
+  profile  one flight under --profile_conditions in cProfile (CPU time): the
+           functions with the most time of their own (--profile_output gets
+           the pstats file).
   memory   the process's peak resident set (getrusage ru_maxrss).
+  sweep    `morph-sweep --task=random_any --conditions=realistic
+           --workers=2` for --sweep_trials trials, on every CPU this process
+           was given (not pinned): missions an hour over the whole command,
+           start-up included.
 
 Every figure is the median of --repetitions runs, with min and max, by the
 wall clock and by this process's CPU time (on a shared machine the CPU also
-runs other processes; CPU time leaves those out, wall time does not). The
-split comes from instrumented flights that take turns with the plain ones:
-timers are wrapped around the functions from outside (classes and modules
-patched for the flight, restored after), so the product code carries no
-instrumentation and the plain flights that give the wall time carry none.
+runs other processes; CPU time leaves those out, wall time does not); the
+load average at the start and at the end says how shared the machine was.
+The split comes from instrumented flights that take turns with the plain
+ones (bench_mission.py).
 """
 
 import contextlib
 import copy
-import functools
 import json
 import os
 import platform
 import resource
+import subprocess
 import sys
+import tempfile
 import time
 
 from absl import app
@@ -46,12 +59,23 @@ from entities import rendering as _rendering  # pylint: disable=unused-import
 
 import mujoco
 import numpy as np
-from dm_control.composer.observation import updater as updater_lib
-from dm_control.composer.observation.observable import base as observable_base
-from dm_control.composer.observation.observable import mjcf as observable_mjcf
 
+from morph_tasks import conditions as conditions_lib
 from morph_tasks import registry
-from morph_tasks import runner
+from morph_tasks.apps import bench_mission
+
+# The missions --missions may name: label -> conditions.
+MISSION_CONDITIONS = {
+    'ideal': 'ideal',
+    'realistic': 'realistic',
+    'realistic_cameras_10_5_hz': dict(base='realistic', down_camera_hz=10.0,
+                                      front_camera_hz=5.0),
+}
+# Issue 8 and 11's bars, printed beside the figures they judge.
+BARS = dict(
+    env_to_raw=0.5, realistic_step_to_ideal=1.3, peak_rss_mb=600,
+    real_time_factor=dict(realistic=30, realistic_cameras_10_5_hz=15),
+    sweep_missions_per_hour=4000)
 
 
 def _define_flags():
@@ -61,7 +85,7 @@ def _define_flags():
   (tests, notebooks) cannot clash with another app's flags (--task).
   """
   return dict(
-      task=flags.DEFINE_string('task', 'paper_box', 'Task of the mission and '
+      task=flags.DEFINE_string('task', 'paper_box', 'Task of the missions and '
                                'of the raw and env measurements.'),
       seed=flags.DEFINE_integer('seed', 0, 'Seed of the environments.'),
       repetitions=flags.DEFINE_integer('repetitions', 3,
@@ -73,19 +97,30 @@ def _define_flags():
       env_control_steps=flags.DEFINE_integer(
           'env_control_steps', 2000, 'Control steps of the env measurement '
           '(each is physics_steps_per_control_step physics steps).'),
-      mission=flags.DEFINE_bool('mission', True, 'Fly the scripted mission.'),
+      missions=flags.DEFINE_list(
+          'missions', list(MISSION_CONDITIONS),
+          f'Missions to fly, any of {", ".join(MISSION_CONDITIONS)} (empty: '
+          'none).'),
       mission_max_s=flags.DEFINE_float(
-          'mission_max_s', None, 'Stop the mission after this much simulated '
-          'time (for quick checks; metrics are then not reported).'))
+          'mission_max_s', None, 'Stop the missions after this much simulated '
+          'time (for quick checks; metrics are then not reported).'),
+      profile_conditions=flags.DEFINE_string(
+          'profile_conditions', 'realistic', 'Conditions preset of the '
+          'profiled flight (empty: no profile).'),
+      profile_output=flags.DEFINE_string(
+          'profile_output', None, 'Where to write the profile\'s pstats file '
+          '(default: none).'),
+      sweep_trials=flags.DEFINE_integer(
+          'sweep_trials', 20, 'Trials of the sweep measurement (0: none).'),
+      sweep_workers=flags.DEFINE_integer('sweep_workers', 2,
+                                         'Workers of the sweep.'),
+      sweep_repetitions=flags.DEFINE_integer(
+          'sweep_repetitions', 1, 'Runs of the sweep measurement.'))
 
 
 _FLAGS = {}  # Name -> FlagHolder, once the app has started.
 
 MB = 1024 * 1024
-# Components of the mission split, in table order.
-SPLIT_COMPONENTS = (
-    'physics', 'task_hooks', 'observations', 'camera_render', 'perception',
-    'control', 'agent_other', 'reset', 'composer_other', 'runner_other')
 
 
 # -- Pinning, statistics, memory ----------------------------------------------
@@ -111,6 +146,10 @@ def summary(values):
   values = [float(v) for v in values]
   return dict(median=float(np.median(values)), min=min(values),
               max=max(values), runs=values)
+
+
+def summary_dict(values_by_key):
+  return {k: summary(v) for k, v in values_by_key.items()}
 
 
 def peak_rss_mb():
@@ -146,7 +185,8 @@ def measure_env_and_raw(task_name, seed, control_steps, block_steps=100,
   model, start = copy.copy(env.physics.model.ptr), copy.copy(env.physics.data.ptr)
   data = copy.copy(start)
   substeps = env.task.physics_steps_per_control_step
-  env_s, raw_s, reset_s, restore_s = _Clock(), _Clock(), _Clock(), _Clock()
+  env_s, raw_s, reset_s, restore_s = (
+      bench_mission.Clock() for _ in range(4))
   episode_ends = 0
   for block in range(0, control_steps, block_steps):
     block_actions = actions[block:block + block_steps]
@@ -189,186 +229,115 @@ def measure_env_and_raw(task_name, seed, control_steps, block_steps=100,
       ratio_cpu=raw_s.cpu / env_s.cpu)
 
 
-class _Clock:
-  """Accumulates wall and process CPU time over start/stop intervals."""
 
-  def __init__(self):
-    self.wall = self.cpu = 0.0
-
-  def start(self):
-    self._wall0, self._cpu0 = time.perf_counter(), time.process_time()
-
-  def stop(self):
-    self.wall += time.perf_counter() - self._wall0
-    self.cpu += time.process_time() - self._cpu0
-
-
-# -- The mission ---------------------------------------------------------------
-
-
-class _StopMission(Exception):
-  pass
+def _env_section(runs, conditions):
+  return dict(
+      conditions=conditions,
+      physics_steps=runs[0]['physics_steps'],
+      episodes_ended=[r['episodes_ended'] for r in runs],
+      raw_steps_per_s=summary(r['raw_steps_per_s'] for r in runs),
+      raw_steps_per_cpu_s=summary(r['raw_steps_per_cpu_s'] for r in runs),
+      steps_per_s=summary(r['env_steps_per_s'] for r in runs),
+      steps_per_cpu_s=summary(r['env_steps_per_cpu_s'] for r in runs),
+      steps_per_s_without_resets=summary(
+          r['env_steps_per_s_without_resets'] for r in runs),
+      mean_reset_ms=summary(r['mean_reset_ms'] for r in runs),
+      ratio_to_raw=summary(r['ratio'] for r in runs),
+      ratio_to_raw_cpu=summary(r['ratio_cpu'] for r in runs))
 
 
-def fly_mission(task_name, seed, max_sim_s=None, instrument=None):
-  """One scripted mission: {wall_s, cpu_s, sim_s, metrics (None if capped)}.
+# -- Missions ------------------------------------------------------------------
 
-  The clock runs over `run_episode` (reset included), not over building the
-  environment. `instrument(env)`, if given, returns a context manager that
-  the mission runs in.
+
+def measure_missions(task_name, seed, labels, repetitions, max_sim_s):
+  """{label: the mission section}; plain and instrumented flights alternate.
+
+  Each repetition flies every mission once plain, once instrumented, so a
+  slow patch of a shared machine hits all of them alike.
   """
-  from agents.scripted import ScriptedAgent  # pylint: disable=g-import-not-at-top
-  env = registry.load(task_name, seed=seed)
-  agent = ScriptedAgent.for_env(env)
-  context = instrument(env) if instrument else contextlib.nullcontext()
-  last = {}
-
-  def on_step(timestep, agent):
-    del agent
-    last['time_s'] = float(np.asarray(
-        timestep.observation['mission_time']).ravel()[0])
-    if max_sim_s is not None and last['time_s'] >= max_sim_s:
-      raise _StopMission()
-
-  clock = _Clock()
-  with context:
-    clock.start()
-    try:
-      metrics = runner.run_episode(env, agent, on_step=on_step).metrics
-    except _StopMission:
-      metrics = None
-    clock.stop()
-  env.close()
-  return dict(wall_s=clock.wall, cpu_s=clock.cpu, sim_s=last['time_s'],
-              metrics=metrics)
+  fly, fly_instrumented = (bench_mission.fly_mission,
+                           bench_mission.fly_instrumented)
+  # A short flight first, so one-time costs (imports and first calls in the
+  # agent's libraries) fall outside the measured ones.
+  fly(task_name, seed, MISSION_CONDITIONS[labels[0]], max_sim_s=1.0)
+  plain = {label: [] for label in labels}
+  instrumented = {label: [] for label in labels}
+  for _ in range(repetitions):
+    for label in labels:
+      conditions = MISSION_CONDITIONS[label]
+      plain[label].append(fly(task_name, seed, conditions, max_sim_s))
+      instrumented[label].append(
+          fly_instrumented(task_name, seed, conditions, max_sim_s))
+  return {label: _mission_section(task_name, label, plain[label],
+                                  instrumented[label], max_sim_s)
+          for label in labels}
 
 
-class SplitTimer:
-  """Exclusive wall time per component of nested, wrapped calls."""
-
-  def __init__(self):
-    self.exclusive_s = {}
-    self.calls = {}
-    self._stack = []  # [start, time spent in wrapped children]
-
-  def wrap(self, component, function):
-    stack, exclusive, calls = self._stack, self.exclusive_s, self.calls
-    exclusive.setdefault(component, 0.0)
-    calls.setdefault(component, 0)
-    clock = time.perf_counter
-
-    @functools.wraps(function)
-    def timed(*args, **kwargs):
-      frame = [clock(), 0.0]
-      stack.append(frame)
-      try:
-        return function(*args, **kwargs)
-      finally:
-        elapsed = clock() - frame[0]
-        stack.pop()
-        exclusive[component] += elapsed - frame[1]
-        calls[component] += 1
-        if stack:
-          stack[-1][1] += elapsed
-
-    return timed
+def _mission_section(task_name, label, plain, instrumented, max_sim_s):
+  components = bench_mission.SPLIT_COMPONENTS
+  metrics = plain[0]['metrics']
+  return dict(
+      task=task_name, conditions=_applied(MISSION_CONDITIONS[label]),
+      sim_s=plain[0]['sim_s'], capped_at_s=max_sim_s,
+      wall_s=summary(f['wall_s'] for f in plain),
+      cpu_s=summary(f['cpu_s'] for f in plain),
+      real_time_factor=summary(f['sim_s'] / f['wall_s'] for f in plain),
+      real_time_factor_cpu=summary(f['sim_s'] / f['cpu_s'] for f in plain),
+      split_s=summary_dict({c: [f['split_s'][c] for f in instrumented]
+                            for c in components}),
+      split_fraction=summary_dict(
+          {c: [f['split_s'][c] / f['wall_s'] for f in instrumented]
+           for c in components}),
+      instrumented_wall_s=summary(f['wall_s'] for f in instrumented),
+      timer_overhead_s=summary(f['timer_overhead_s'] for f in instrumented),
+      calls=instrumented[0]['calls'],
+      same_metrics_every_run=len({
+          json.dumps(f['metrics'], sort_keys=True, default=str)
+          for f in plain + instrumented}) == 1,
+      metrics=metrics)
 
 
-@contextlib.contextmanager
-def _patched(patches):
-  """Sets (owner, name) -> value for the block; restores what was there."""
-  saved = []
-  try:
-    for (owner, name), value in patches.items():
-      saved.append((owner, name, owner.__dict__.get(name, _MISSING)))
-      setattr(owner, name, value)
-    yield
-  finally:
-    for owner, name, value in reversed(saved):
-      if value is _MISSING:
-        delattr(owner, name)
-      else:
-        setattr(owner, name, value)
+def _applied(conditions):
+  """A mission's conditions as JSON: the preset and the fields changed."""
+  if isinstance(conditions, str):
+    return dict(base=conditions)
+  return dict(conditions)
 
 
-_MISSING = object()
+# -- The sweep -----------------------------------------------------------------
 
 
-def _instrumentation(timer, env):
-  """What to wrap in `env`'s mission, as (owner, name) -> wrapper."""
-  from agents import control  # pylint: disable=g-import-not-at-top
-  from agents import perception_marker  # pylint: disable=g-import-not-at-top
-  from agents import perception_passage  # pylint: disable=g-import-not-at-top
-  from agents import perception_payload  # pylint: disable=g-import-not-at-top
-  from agents import scripted  # pylint: disable=g-import-not-at-top
-
-  patches = {}
-
-  def wrap(owner, name, component):
-    # The attribute as an instance sees it, i.e. resolved through the MRO.
-    patches[(owner, name)] = timer.wrap(component, getattr(owner, name))
-
-  # On the classes the env uses (a weakref proxy forwards __class__).
-  wrap(env.physics.__class__, 'step', 'physics')
-  for hook in ('before_step', 'before_substep', 'after_substep', 'after_step',
-               'get_reward', 'get_discount', 'should_terminate_episode'):
-    wrap(type(env.task), hook, 'task_hooks')
-  for method in ('prepare_for_next_control_step', 'update', 'get_observation'):
-    wrap(updater_lib.Updater, method, 'observations')
-
-  original_callable = observable_base.Observable.observation_callable
-
-  def observation_callable(self, physics, random_state=None):
-    function = original_callable(self, physics, random_state)
-    component = ('camera_render' if isinstance(
-        self, observable_mjcf.MJCFCamera) else 'observations')
-    return timer.wrap(component, function)
-
-  patches[(observable_base.Observable, 'observation_callable')] = (
-      observation_callable)
-  for module in (perception_payload, perception_passage, perception_marker):
-    for name in dir(module):
-      if name.startswith('detect_') and callable(getattr(module, name)):
-        wrap(module, name, 'perception')
-  wrap(control.FlightController, '__call__', 'control')
-  wrap(scripted.ScriptedAgent, 'step', 'agent_other')
-  wrap(type(env), 'reset', 'reset')
-  wrap(type(env), 'step', 'composer_other')
-  return patches
-
-
-def fly_instrumented(task_name, seed, max_sim_s=None):
-  """A mission with timers around its parts; adds split_s and calls."""
-  timer = SplitTimer()
-  flight = fly_mission(
-      task_name, seed, max_sim_s,
-      instrument=lambda env: _patched(_instrumentation(timer, env)))
-  split = {c: timer.exclusive_s.get(c, 0.0) for c in SPLIT_COMPONENTS}
-  # What no wrapper claimed is the runner's own work (trace, metrics).
-  split['runner_other'] = flight['wall_s'] - sum(
-      v for c, v in split.items() if c != 'runner_other')
-  flight['split_s'] = split
-  flight['calls'] = {c: timer.calls.get(c, 0) for c in SPLIT_COMPONENTS
-                     if c != 'runner_other'}
-  # The timers' own cost, charged mostly to the callers of the timed parts.
-  flight['timer_overhead_s'] = (sum(flight['calls'].values())
-                                * _timer_overhead_per_call_s())
-  return flight
-
-
-@functools.lru_cache(maxsize=1)
-def _timer_overhead_per_call_s(calls=100_000):
-  """What wrapping one call adds, measured on an empty function."""
-  def empty():
-    pass
-  timed = SplitTimer().wrap('empty', empty)
-  costs = []
-  for function in (empty, timed, empty, timed):
+def measure_sweep(trials, workers, seed, cpus, task='random_any',
+                  conditions='realistic', timeout_s=3600):
+  """One `morph-sweep` on `cpus`, timed from launch to exit."""
+  with tempfile.TemporaryDirectory(prefix='morph_bench_sweep_') as directory:
+    output = os.path.join(directory, 'sweep.jsonl')
+    command = [sys.executable, '-m', 'morph_tasks.apps.sweep',
+               f'--task={task}', f'--conditions={conditions}',
+               f'--trials={trials}', f'--workers={workers}', f'--seed={seed}',
+               f'--output={output}']
     started = time.perf_counter()
-    for _ in range(calls):
-      function()
-    costs.append((time.perf_counter() - started) / calls)
-  return max(0.0, (costs[1] + costs[3] - costs[0] - costs[2]) / 2)
+    # This process is pinned to one CPU; the sweep gets the ones it was
+    # given.
+    completed = subprocess.run(
+        command, capture_output=True, text=True, timeout=timeout_s,
+        check=False, preexec_fn=lambda: os.sched_setaffinity(0, cpus))
+    wall_s = time.perf_counter() - started
+    if completed.returncode != 0:
+      raise RuntimeError(f'{" ".join(command)} failed '
+                         f'({completed.returncode}): '
+                         f'{completed.stderr[-2000:]}')
+    with open(output) as f:
+      rows = [json.loads(line) for line in f]
+  trial_wall_s = [row['wall_time_s'] for row in rows
+                  if row['wall_time_s'] is not None]
+  return dict(
+      command=' '.join(command[1:]).replace(output, 'FILE.jsonl'),
+      wall_s=wall_s, trials=len(rows),
+      successes=sum(bool(row['metrics']['success']) for row in rows),
+      errors=sum(row['error'] is not None for row in rows),
+      missions_per_hour=3600 * len(rows) / wall_s,
+      median_trial_wall_s=float(np.median(trial_wall_s)))
 
 
 # -- Report --------------------------------------------------------------------
@@ -381,9 +350,12 @@ def _versions():
               numpy=np.__version__)
 
 
-def run(task_name, seed, repetitions, control_steps, mission=True,
-        mission_max_s=None, cpu=None, log=print):
+def run(task_name, seed, repetitions, control_steps,
+        missions=tuple(MISSION_CONDITIONS), mission_max_s=None, cpu=None,
+        profile_conditions='realistic', profile_output=None, sweep_trials=0,
+        sweep_workers=2, sweep_repetitions=1, log=print):
   """All measurements; returns the report as a dict."""
+  all_cpus = sorted(os.sched_getaffinity(0))
   pinned = pin_to_cpu(cpu)
   log(f'pinned to CPU {pinned}; {repetitions} repetitions of {task_name}')
   report = dict(
@@ -401,32 +373,14 @@ def run(task_name, seed, repetitions, control_steps, mission=True,
       timestep_s=runs[0]['timestep_s'],
       steps_per_s=summary(r['raw_steps_per_s'] for r in runs),
       steps_per_cpu_s=summary(r['raw_steps_per_cpu_s'] for r in runs))
-  report['env'] = dict(
-      physics_steps=runs[0]['physics_steps'],
-      episodes_ended=[r['episodes_ended'] for r in runs],
-      steps_per_s=summary(r['env_steps_per_s'] for r in runs),
-      steps_per_cpu_s=summary(r['env_steps_per_cpu_s'] for r in runs),
-      steps_per_s_without_resets=summary(
-          r['env_steps_per_s_without_resets'] for r in runs),
-      mean_reset_ms=summary(r['mean_reset_ms'] for r in runs),
-      ratio_to_raw=summary(r['ratio'] for r in runs),
-      ratio_to_raw_cpu=summary(r['ratio_cpu'] for r in runs))
+  report['env'] = _env_section(runs, 'ideal')
   # Step time under realistic conditions over the ideal one's, each
   # repetition's pair (the same actions, the same seed). The random flights
   # part ways (rotor lag, calibration error, wind), and a flight's contacts
   # set much of mj_step's cost: raw mj_step replaying the realistic flight,
   # and the env's ratio to it, tell the motion's share from the conditions'.
   report['env_realistic'] = dict(
-      conditions='realistic',
-      episodes_ended=[r['episodes_ended'] for r in realistic_runs],
-      raw_steps_per_s=summary(r['raw_steps_per_s'] for r in realistic_runs),
-      ratio_to_raw=summary(r['ratio'] for r in realistic_runs),
-      ratio_to_raw_cpu=summary(r['ratio_cpu'] for r in realistic_runs),
-      steps_per_s=summary(r['env_steps_per_s'] for r in realistic_runs),
-      steps_per_cpu_s=summary(
-          r['env_steps_per_cpu_s'] for r in realistic_runs),
-      steps_per_s_without_resets=summary(
-          r['env_steps_per_s_without_resets'] for r in realistic_runs),
+      _env_section(realistic_runs, 'realistic'),
       step_time_to_ideal=summary(
           ideal['env_steps_per_s'] / realistic['env_steps_per_s']
           for ideal, realistic in zip(runs, realistic_runs)),
@@ -434,108 +388,141 @@ def run(task_name, seed, repetitions, control_steps, mission=True,
           ideal['env_steps_per_cpu_s'] / realistic['env_steps_per_cpu_s']
           for ideal, realistic in zip(runs, realistic_runs)))
   report['peak_rss_mb_after_raw_and_env'] = peak_rss_mb()
-
-  if mission:
-    # A short flight first, so one-time costs (imports and first calls in
-    # the agent's libraries) fall outside the measured ones.
-    fly_mission(task_name, seed, max_sim_s=1.0)
-    # Plain and instrumented flights take turns, as raw and env do.
-    plain, instrumented = [], []
-    for _ in range(repetitions):
-      plain.append(fly_mission(task_name, seed, mission_max_s))
-      instrumented.append(fly_instrumented(task_name, seed, mission_max_s))
-    metrics = plain[0]['metrics']
-    report['mission'] = dict(
-        task=task_name, sim_s=plain[0]['sim_s'], capped_at_s=mission_max_s,
-        wall_s=summary(f['wall_s'] for f in plain),
-        cpu_s=summary(f['cpu_s'] for f in plain),
-        real_time_factor=summary(f['sim_s'] / f['wall_s'] for f in plain),
-        real_time_factor_cpu=summary(f['sim_s'] / f['cpu_s'] for f in plain),
-        split_s=summary_dict({c: [f['split_s'][c] for f in instrumented]
-                              for c in SPLIT_COMPONENTS}),
-        split_fraction=summary_dict(
-            {c: [f['split_s'][c] / f['wall_s'] for f in instrumented]
-             for c in SPLIT_COMPONENTS}),
-        instrumented_wall_s=summary(f['wall_s'] for f in instrumented),
-        timer_overhead_s=summary(f['timer_overhead_s'] for f in instrumented),
-        calls=instrumented[0]['calls'],
-        same_metrics_every_run=len({
-            json.dumps(f['metrics'], sort_keys=True, default=str)
-            for f in plain + instrumented}) == 1,
-        metrics=metrics)
+  if missions:
+    log(f'missions: {", ".join(missions)}')
+    report['missions'] = measure_missions(task_name, seed, list(missions),
+                                          repetitions, mission_max_s)
+  if profile_conditions:
+    log(f'profile: {profile_conditions}')
+    report['profile'] = dict(
+        conditions=profile_conditions, output=profile_output,
+        **bench_mission.profile_mission(task_name, seed, profile_conditions,
+                                        mission_max_s, output=profile_output))
   report['peak_rss_mb'] = peak_rss_mb()
+  if sweep_trials:
+    log(f'sweep: {sweep_trials} trials, {sweep_workers} workers, CPUs '
+        f'{all_cpus}')
+    sweeps = [measure_sweep(sweep_trials, sweep_workers, seed, all_cpus)
+              for _ in range(sweep_repetitions)]
+    report['sweep'] = dict(
+        command=sweeps[0]['command'], cpus=all_cpus, runs=sweeps,
+        missions_per_hour=summary(s['missions_per_hour'] for s in sweeps),
+        successes=[s['successes'] for s in sweeps],
+        trials=sweeps[0]['trials'])
   report['load_average_at_end'] = os.getloadavg()
   return report
 
 
-def summary_dict(values_by_key):
-  return {k: summary(v) for k, v in values_by_key.items()}
-
-
 def format_table(report):
-  """A short plain-text table of the figures that count."""
+  """A plain-text table of the figures that count, with their bars."""
   lines = []
 
-  def row(label, stats, unit='', scale=1.0, digits=0):
+  def row(label, stats, unit='', digits=0, bar=''):
     fmt = f'{{:,.{digits}f}}'
-    lines.append(f'{label:<34} {fmt.format(stats["median"] * scale):>12}'
-                 f'  [{fmt.format(stats["min"] * scale)} .. '
-                 f'{fmt.format(stats["max"] * scale)}] {unit}')
+    lines.append(f'{label:<36} {fmt.format(stats["median"]):>10}'
+                 f'  [{fmt.format(stats["min"])} .. '
+                 f'{fmt.format(stats["max"])}] {unit}'
+                 + (f'   (bar {bar})' if bar else ''))
 
   lines.append(f'morph-bench: {report["task"]}, CPU {report["cpu"]}, '
                f'{report["repetitions"]} repetitions (median [min .. max])')
-  row('raw mj_step', report['raw']['steps_per_s'], 'steps/s')
-  env = report['env']
-  row('env, random actions, no cameras', env['steps_per_s'], 'steps/s')
-  row('  without resets', env['steps_per_s_without_resets'], 'steps/s')
-  row('  mean reset', env['mean_reset_ms'], 'ms', digits=2)
-  row('  env / raw (wall)', env['ratio_to_raw'], '', digits=3)
-  row('  env / raw (CPU time)', env['ratio_to_raw_cpu'], '', digits=3)
+  for key in ('env', 'env_realistic'):
+    env = report[key]
+    lines.append(f'{env["conditions"]}: env, random actions, no cameras')
+    row('  raw mj_step', env['raw_steps_per_s'], 'steps/s')
+    row('  env', env['steps_per_s'], 'steps/s')
+    row('  env without resets', env['steps_per_s_without_resets'], 'steps/s')
+    row('  mean reset', env['mean_reset_ms'], 'ms', digits=2)
+    row('  env / raw (wall)', env['ratio_to_raw'], '', digits=3,
+        bar=f'>= {BARS["env_to_raw"]}' if key == 'env' else '')
+    row('  env / raw (CPU time)', env['ratio_to_raw_cpu'], '', digits=3)
   realistic = report['env_realistic']
-  row('env, realistic conditions', realistic['steps_per_s'], 'steps/s')
-  row('  step time realistic / ideal', realistic['step_time_to_ideal'], '',
-      digits=3)
+  row('step time realistic / ideal (wall)', realistic['step_time_to_ideal'],
+      '', digits=3, bar=f'<= {BARS["realistic_step_to_ideal"]}')
   row('  the same in CPU time', realistic['step_time_to_ideal_cpu'], '',
       digits=3)
-  row('  raw mj_step, realistic flight', realistic['raw_steps_per_s'],
-      'steps/s')
-  row('  env / raw (CPU time)', realistic['ratio_to_raw_cpu'], '', digits=3)
-  mission = report.get('mission')
-  if mission:
+  for label, mission in report.get('missions', {}).items():
     metrics = mission['metrics'] or {}
-    lines.append(f'mission {mission["task"]}: {mission["sim_s"]:.2f} s '
-                 f'simulated, success={metrics.get("success")}')
+    conditions = ', '.join(f'{k}={v}' for k, v in mission['conditions'].items())
+    lines.append(f'mission {mission["task"]} [{conditions}]: '
+                 f'{mission["sim_s"]:.2f} s simulated, success='
+                 f'{metrics.get("success")} '
+                 f'({metrics.get("failure_reason")})')
+    bar = BARS['real_time_factor'].get(label)
     row('  wall', mission['wall_s'], 's', digits=2)
     row('  real-time factor (wall)', mission['real_time_factor'], 'x',
-        digits=1)
+        digits=1, bar=f'>= {bar}' if bar else '')
     row('  real-time factor (CPU time)', mission['real_time_factor_cpu'], 'x',
         digits=1)
     lines.append(
         f'  split of an instrumented flight '
         f'({mission["instrumented_wall_s"]["median"]:.2f} s, of which '
         f'~{mission["timer_overhead_s"]["median"]:.2f} s the timers\' own):')
-    for component in SPLIT_COMPONENTS:
+    for component in bench_mission.SPLIT_COMPONENTS:
       share = mission['split_fraction'][component]['median']
       row(f'    {component} ({100 * share:.0f}%)',
           mission['split_s'][component], 's', digits=3)
-  lines.append(f'{"peak memory (ru_maxrss)":<34} '
-               f'{report["peak_rss_mb"]:>12.0f}  MB')
-  load = ' '.join(f'{v:.2f}' for v in report['load_average_at_start'])
-  lines.append(f'load average at start: {load}')
+  profile = report.get('profile')
+  if profile:
+    lines.append(f'profile, {profile["conditions"]} mission: '
+                 f'{profile["cpu_s"]:.2f} s CPU (under cProfile), '
+                 f'{profile["sim_s"]:.2f} s simulated; most own time:')
+    for entry in profile['top'][:12]:
+      lines.append(f'    {entry["own_s"]:7.3f} s {entry["calls"]:>8} calls  '
+                   f'{_short(entry["function"])}')
+  lines.append(f'{"peak memory (ru_maxrss)":<36} '
+               f'{report["peak_rss_mb"]:>10.0f}  MB   '
+               f'(bar <= {BARS["peak_rss_mb"]})')
+  sweep = report.get('sweep')
+  if sweep:
+    lines.append(f'sweep: {sweep["command"]} on CPUs {sweep["cpus"]}, '
+                 f'successes {sweep["successes"]} of {sweep["trials"]}')
+    row('  missions an hour (launch to exit)', sweep['missions_per_hour'],
+        '', bar=f'>= {BARS["sweep_missions_per_hour"]}')
+  for key in ('load_average_at_start', 'load_average_at_end'):
+    load = ' '.join(f'{v:.2f}' for v in report[key])
+    lines.append(f'{key.replace("_", " ")}: {load}')
   return '\n'.join(lines)
+
+
+def _short(function):
+  """A profile entry's file relative to site-packages or the project."""
+  for marker in ('site-packages/', os.getcwd() + '/'):
+    if marker in function:
+      return function.split(marker, 1)[1]
+  return function
 
 
 def main(argv):
   if len(argv) > 1:
     raise app.UsageError(f'unexpected arguments: {argv[1:]}')
   values = {name: holder.value for name, holder in _FLAGS.items()}
-  if values['repetitions'] < 1 or values['env_control_steps'] < 1:
-    raise app.UsageError('--repetitions and --env_control_steps must be >= 1')
+  for name in ('repetitions', 'env_control_steps', 'sweep_workers',
+               'sweep_repetitions'):
+    if values[name] < 1:
+      raise app.UsageError(f'--{name}={values[name]} must be >= 1')
+  if values['sweep_trials'] < 0:
+    raise app.UsageError(f'--sweep_trials={values["sweep_trials"]} must be '
+                         '>= 0')
   if values['task'] not in registry.ALL:
     raise app.UsageError(f'--task must be a task name, one of {registry.ALL}')
+  unknown = set(values['missions']) - set(MISSION_CONDITIONS)
+  if unknown:
+    raise app.UsageError(f'--missions: unknown {sorted(unknown)}; allowed: '
+                         f'{", ".join(MISSION_CONDITIONS)}')
+  profile_conditions = values['profile_conditions']
+  if profile_conditions and profile_conditions not in conditions_lib.CONDITIONS:
+    raise app.UsageError(
+        f'--profile_conditions={profile_conditions!r}: one of '
+        f'{", ".join(conditions_lib.CONDITIONS)}, or empty for none')
   report = run(values['task'], values['seed'], values['repetitions'],
-               values['env_control_steps'], mission=values['mission'],
-               mission_max_s=values['mission_max_s'], cpu=values['cpu'])
+               values['env_control_steps'], missions=values['missions'],
+               mission_max_s=values['mission_max_s'], cpu=values['cpu'],
+               profile_conditions=profile_conditions,
+               profile_output=values['profile_output'],
+               sweep_trials=values['sweep_trials'],
+               sweep_workers=values['sweep_workers'],
+               sweep_repetitions=values['sweep_repetitions'])
   output = values['output']
   directory = os.path.dirname(os.path.abspath(output))
   os.makedirs(directory, exist_ok=True)
