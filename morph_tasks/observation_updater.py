@@ -11,11 +11,13 @@ same random numbers), with less Python around them:
   step take no observation at all.
 - `prepare_for_next_control_step` plans each observable's next updates and
   drops the ones no read will see (the costly part, for observables with a
-  delay or an update interval). For an observable whose interval and delay
-  are plain numbers the plan depends only on where the schedule and the
-  buffered readings stand relative to the current step, so it is computed
-  once for each such situation and then looked up. Variations (callables)
-  are drawn every time, as composer does.
+  delay or an update interval). An observable that keeps one reading and
+  updates whole control steps apart (a delayed pose estimate, a camera) has
+  none to drop, so the search is skipped. For any other observable whose
+  interval and delay are plain numbers the plan depends only on where the
+  schedule and the buffered readings stand relative to the current step,
+  so it is computed once for each such situation and then looked up.
+  Variations (callables) are drawn every time, as composer does.
 - An observable without delay whose buffer holds one reading, read without
   a buffer dimension (this project's environment strips it), keeps just that
   reading instead of composer's deques of in-flight observations.
@@ -73,10 +75,12 @@ class Updater(updater_lib.Updater):
                      strip_singleton_buffer_dim, pad_with_initial_value)
     self._plans = {} if plans is None else plans
     self._next_due_step = -np.inf
+    self._plan_kinds = []
     self._flat = None
 
   def reset(self, physics, random_state):
     super().reset(physics, random_state)
+    steps = self._physics_steps_per_control_step
     for enabled in self._enabled_list:
       buffer = enabled.buffer
       if (buffer._has_buffer_dim  # pylint: disable=protected-access
@@ -85,6 +89,8 @@ class Updater(updater_lib.Updater):
       # The reading the reset took, as composer's buffer holds it.
       latest = buffer._arrived_deque[-1].value  # pylint: disable=protected-access
       enabled.buffer = _LatestReading(buffer, latest)
+    self._plan_kinds = [(enabled, _plan_kind(enabled, steps))
+                        for enabled in self._enabled_list]
     self._flat = None if self._is_nested else [
         (name, enabled.buffer, enabled.observable.aggregator)
         for name, enabled in self._enabled_structure.items()]
@@ -95,19 +101,19 @@ class Updater(updater_lib.Updater):
       raise RuntimeError('`reset` must be called before `before_step`.')
     steps = self._physics_steps_per_control_step
     counter = self._step_counter
-    for enabled in self._enabled_list:
-      if (enabled.update_interval == updater_lib.DEFAULT_UPDATE_INTERVAL
-          and enabled.delay == updater_lib.DEFAULT_DELAY
-          and enabled.buffer_size < steps):
+    for enabled, kind in self._plan_kinds:
+      if kind is _EVERY_STEP:
         # Composer's plan for an observable read every step: its last
         # `buffer_size` steps of the control step.
         for i in reversed(range(enabled.buffer_size)):
           enabled.update_schedule.append((counter + steps - i,
                                           updater_lib.DEFAULT_DELAY))
-      elif callable(enabled.update_interval) or callable(enabled.delay):
-        _plan(enabled, counter, steps)
-      else:
+      elif kind is _REGULAR:
+        _plan(enabled, counter, steps, search=False)
+      elif kind is _FIXED:
         self._planned(enabled, counter, steps)
+      else:
+        _plan(enabled, counter, steps)
     self._next_due_step = self._earliest_scheduled_step()
 
   def _planned(self, enabled, counter, steps):
@@ -153,12 +159,35 @@ class Updater(updater_lib.Updater):
     return out
 
 
-def _plan(enabled, counter, steps):
+# How an observable's updates are planned (its interval, delay and buffer
+# size are fixed from one reset to the next).
+_EVERY_STEP = 'every step'  # Composer's shortcut: no delay, every step.
+_DRAWN = 'drawn'  # A variation: drawn at each planned update, as composer.
+_REGULAR = 'regular'  # Planned directly: no update can go unseen.
+_FIXED = 'fixed'  # Planned once for each situation, then looked up.
+
+
+def _plan_kind(enabled, steps):
+  interval, delay = enabled.update_interval, enabled.delay
+  if (interval == updater_lib.DEFAULT_UPDATE_INTERVAL
+      and delay == updater_lib.DEFAULT_DELAY and enabled.buffer_size < steps):
+    return _EVERY_STEP
+  if callable(interval) or callable(delay) or callable(enabled.buffer_size):
+    return _DRAWN
+  # One reading kept, updates whole control steps apart, a fixed delay: the
+  # updates arrive at least a control step apart, so each is the newest at
+  # one read and composer's search for unseen updates finds none.
+  if enabled.buffer_size == 1 and interval % steps == 0:
+    return _REGULAR
+  return _FIXED
+
+
+def _plan(enabled, counter, steps, search=True):
   """Composer's plan for an observable with a delay or an update interval.
 
-  The schedule runs two control steps ahead; the updates that no read will
-  see are dropped. As `Updater.prepare_for_next_control_step` in dm_control
-  1.0.52 does it.
+  The schedule runs two control steps ahead; with `search`, the updates
+  that no read will see are dropped. As `Updater.prepare_for_next_control_
+  step` in dm_control 1.0.52 does it.
   """
   schedule = enabled.update_schedule
   last_scheduled_step = schedule[-1][0] if schedule else counter
@@ -169,5 +198,5 @@ def _plan(enabled, counter, steps):
     next_delay = updater_lib._call_if_callable(enabled.delay)  # pylint: disable=protected-access
     schedule.append((next_step, next_delay))
     last_scheduled_step = next_step
-  enabled.buffer.drop_unobserved_upcoming_items(schedule, steps)
-
+  if search:
+    enabled.buffer.drop_unobserved_upcoming_items(schedule, steps)

@@ -58,6 +58,8 @@ def _observables():
       slow=dict(update_interval=7),
       slow_delayed=dict(update_interval=4, delay=6),
       camera_like=dict(update_interval=25, delay=10),
+      pose_like=dict(update_interval=5, delay=5),
+      every_other=dict(update_interval=10, delay=7, buffer_size=2),
       drawn_interval=dict(update_interval=variation.distributions.UniformInteger(
           1, 6)),
       drawn_delay=dict(delay=variation.distributions.UniformInteger(0, 8),
