@@ -268,9 +268,18 @@ def measure_missions(task_name, seed, labels, repetitions, max_sim_s):
       plain[label].append(fly(task_name, seed, conditions, max_sim_s))
       instrumented[label].append(
           fly_instrumented(task_name, seed, conditions, max_sim_s))
-  return {label: _mission_section(task_name, label, plain[label],
-                                  instrumented[label], max_sim_s)
-          for label in labels}
+  sections = {label: _mission_section(task_name, label, plain[label],
+                                      instrumented[label], max_sim_s)
+              for label in labels}
+  if 'ideal' in labels and 'realistic' in labels:
+    # The environment's step in the realistic mission over the ideal one's,
+    # each repetition's pair.
+    pairs = list(zip(plain['ideal'], plain['realistic']))
+    sections['realistic']['env_step_to_ideal'] = summary(
+        r['env_step_wall_s'] / i['env_step_wall_s'] for i, r in pairs)
+    sections['realistic']['env_step_to_ideal_cpu'] = summary(
+        r['env_step_cpu_s'] / i['env_step_cpu_s'] for i, r in pairs)
+  return sections
 
 
 def _mission_section(task_name, label, plain, instrumented, max_sim_s):
@@ -283,6 +292,8 @@ def _mission_section(task_name, label, plain, instrumented, max_sim_s):
       cpu_s=summary(f['cpu_s'] for f in plain),
       real_time_factor=summary(f['sim_s'] / f['wall_s'] for f in plain),
       real_time_factor_cpu=summary(f['sim_s'] / f['cpu_s'] for f in plain),
+      env_step_ms=summary(1e3 * f['env_step_wall_s'] for f in plain),
+      env_step_cpu_ms=summary(1e3 * f['env_step_cpu_s'] for f in plain),
       split_s=summary_dict({c: [f['split_s'][c] for f in instrumented]
                             for c in components}),
       split_fraction=summary_dict(
@@ -454,6 +465,13 @@ def format_table(report):
         digits=1, bar=f'>= {bar}' if bar else '')
     row('  real-time factor (CPU time)', mission['real_time_factor_cpu'], 'x',
         digits=1)
+    row('  env step (wall)', mission['env_step_ms'], 'ms', digits=3)
+    row('  env step (CPU time)', mission['env_step_cpu_ms'], 'ms', digits=3)
+    if 'env_step_to_ideal' in mission:
+      row('  env step realistic / ideal (wall)', mission['env_step_to_ideal'],
+          '', digits=3, bar=f'<= {BARS["realistic_step_to_ideal"]}')
+      row('  the same in CPU time', mission['env_step_to_ideal_cpu'], '',
+          digits=3)
     lines.append(
         f'  split of an instrumented flight '
         f'({mission["instrumented_wall_s"]["median"]:.2f} s, of which '

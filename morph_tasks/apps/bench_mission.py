@@ -51,15 +51,31 @@ class _StopMission(Exception):
 
 def fly_mission(task_name, seed, conditions='ideal', max_sim_s=None,
                 instrument=None):
-  """One scripted mission: {wall_s, cpu_s, sim_s, metrics (None if capped)}.
+  """One scripted mission: {wall_s, cpu_s, sim_s, metrics (None if capped),
+  env_step_wall_s, env_step_cpu_s, env_steps}.
 
   The clock runs over `run_episode` (reset included), not over building the
-  environment. `instrument(env)`, if given, returns a context manager that
-  the mission runs in.
+  environment; a second one over each `env.step` (all the environment does
+  in a control step: physics, hooks, observations, noise, rendering).
+  `instrument(env)`, if given, returns a context manager that the mission
+  runs in.
   """
   from agents.scripted import ScriptedAgent  # pylint: disable=g-import-not-at-top
   env = registry.load(task_name, seed=seed, conditions=conditions)
   agent = ScriptedAgent.for_env(env)
+  step_clock, env_steps = Clock(), [0]
+  environment_class = type(env)
+
+  def timed_step(action):
+    step_clock.start()
+    try:
+      # Looked up at each call, so an instrumented class's step is timed.
+      return environment_class.step(env, action)
+    finally:
+      step_clock.stop()
+      env_steps[0] += 1
+
+  env.step = timed_step
   context = instrument(env) if instrument else contextlib.nullcontext()
   last = {}
 
@@ -80,7 +96,9 @@ def fly_mission(task_name, seed, conditions='ideal', max_sim_s=None,
     clock.stop()
   env.close()
   return dict(wall_s=clock.wall, cpu_s=clock.cpu, sim_s=last['time_s'],
-              metrics=metrics)
+              metrics=metrics, env_step_wall_s=step_clock.wall / env_steps[0],
+              env_step_cpu_s=step_clock.cpu / env_steps[0],
+              env_steps=env_steps[0])
 
 
 class SplitTimer:
