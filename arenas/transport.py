@@ -167,6 +167,11 @@ class TransportArena(composer.Arena):
     # Coarser round shapes: 16 facets are smooth at the cameras' sizes and
     # cut software rendering time by a fifth.
     root.visual.quality.numslices = 16
+    # Only the video's cameras draw shadows (the perception cameras turn
+    # them off), and a rendering context allocates the map whatever draws:
+    # at MuJoCo's default 4096 that costs about 30 ms a context, one per
+    # compiled model, so every procedural episode.
+    root.visual.quality.shadowsize = 2048
     self._light = root.worldbody.add('light', name='sun', directional=True,
                        pos=(2.5, 0, 6), dir=(0.2, 0.1, -1),
                        diffuse=(0.5, 0.5, 0.5), castshadow=True)
