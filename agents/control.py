@@ -116,6 +116,11 @@ class FlightGains:
   # (rotors of 67-75 ms), the unscaled loops tilted to 40-49 degrees; scaled
   # from 50 ms, to at most 26.
   design_rotor_time_constant_s: float = 0.05
+  # Slowed, the attitude loop's bandwidth (sqrt(kp_roll)) stays at least
+  # this many times the lateral position loop's (sqrt(kp_xy)): 5.3 as
+  # designed; below 3.75 the position loops are slowed too (at rotors of
+  # 150 ms, unslowed, a scouting circle diverged).
+  min_bandwidth_ratio: float = 3.75
 
   def for_rotor_lag(self, rotor_time_constant_s):
     """These gains, slowed for rotors of this first-order time constant.
@@ -123,8 +128,10 @@ class FlightGains:
     A rotor lag tau costs the attitude loop a phase of atan(w tau) at its
     crossover w (about kd), so beyond the design lag the attitude
     bandwidth is scaled by s = design / tau (kd by s, kp by s^2, ki by
-    s^3, which keeps the damping ratio), and the position loop, which must
-    stay well below it, by sqrt(s).
+    s^3, which keeps the damping ratio). The position loops keep theirs
+    while the attitude loop stays `min_bandwidth_ratio` times faster
+    (slowing them too let the harsh preset's gusts push a hover 20-30 %
+    further), and beyond that are slowed alike to keep that ratio.
     """
     if not 0.0 <= rotor_time_constant_s < math.inf:
       raise ValueError(f'rotor_time_constant_s={rotor_time_constant_s!r} '
@@ -132,7 +139,8 @@ class FlightGains:
     if rotor_time_constant_s <= self.design_rotor_time_constant_s:
       return self
     s = self.design_rotor_time_constant_s / rotor_time_constant_s
-    r = math.sqrt(s)
+    ratio = s * math.sqrt(self.kp_roll / self.kp_xy)
+    r = min(1.0, ratio / self.min_bandwidth_ratio)
     return dataclasses.replace(
         self,
         kp_roll=self.kp_roll * s * s, ki_roll=self.ki_roll * s ** 3,

@@ -517,13 +517,21 @@ class TestGainsForRotorLag:
     slow = gains.for_rotor_lag(2 * gains.design_rotor_time_constant_s)
     assert slow.kd_roll == pytest.approx(gains.kd_roll / 2)
     assert slow.kp_roll == pytest.approx(gains.kp_roll / 4)
-    # Damping ratio kd / (2 sqrt(kp)) unchanged, in both loops.
-    for kp, kd in (('kp_pitch', 'kd_pitch'), ('kp_xy', 'kd_xy'),
-                   ('kp_z', 'kd_z')):
+    # Damping ratio kd / (2 sqrt(kp)) unchanged.
+    for kp, kd in (('kp_pitch', 'kd_pitch'), ('kp_yaw', 'kd_yaw')):
       assert getattr(slow, kd) / np.sqrt(getattr(slow, kp)) == pytest.approx(
           getattr(gains, kd) / np.sqrt(getattr(gains, kp)))
-    assert slow.kp_xy < gains.kp_xy
     assert slow.max_tilt_rad == gains.max_tilt_rad
+    # The position loops keep theirs while the attitude loop is fast enough
+    # (the harsh preset's 70 ms), and slow down to keep its lead beyond.
+    harsh = gains.for_rotor_lag(0.07)
+    assert (harsh.kp_xy, harsh.kp_z) == (gains.kp_xy, gains.kp_z)
+    assert harsh.kp_roll < gains.kp_roll
+    for lag_s in (0.15, 0.3):
+      slower = gains.for_rotor_lag(lag_s)
+      assert slower.kp_xy < gains.kp_xy
+      assert np.sqrt(slower.kp_roll / slower.kp_xy) == pytest.approx(
+          gains.min_bandwidth_ratio)
 
   def test_bad_lag(self):
     with pytest.raises(ValueError, match='rotor_time_constant_s'):
