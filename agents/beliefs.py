@@ -1,4 +1,4 @@
-"""What the planner believes it has seen: tracks of frames, and when to trust them.
+"""What the planner has seen: tracks of frames, and when to trust them.
 
 Each camera frame's estimate goes to a `perception_fusion.Track` of its
 kind (the payload, the passage, the drop zone's marker). The planner asks
