@@ -199,7 +199,8 @@ class ScriptedAgent:
               brief.drop_error_m, **noise)
         else:
           payload = perception_payload.detect_payload(
-              image, depth, camera, position, quaternion, brief.pickup_xy_m,
+              image, depth, camera, position, quaternion,
+              self.planner.payload_search_xy_m,
               image_noise_levels=sheet.camera_noise_sigma_levels, **noise)
     if self.planner.wants_front_camera():
       image = obs[_OBS + 'front_camera']

@@ -239,3 +239,14 @@ def test_without_a_marker_the_brief_is_the_drop_zone(calibration):
   # Looked from both sides first, each look with its limit.
   y = np.array([r.position[1] for r in references])
   assert np.any(np.abs(y - 0.6) < 1e-6) and np.any(np.abs(y + 0.6) < 1e-6)
+
+
+def test_the_payload_is_looked_for_where_it_was_last_seen(calibration):
+  """First at the brief's pickup; once localized, where it was seen."""
+  fresh = planner_lib.MissionPlanner(calibration)
+  fresh.start(0.0, np.array([0.0, 0.0, 0.565]), BRIEF)
+  assert fresh.payload_search_xy_m == BRIEF.pickup_xy_m
+  planner, _, _, _ = _fly(
+      calibration, _payload(xy=(2.05, -0.04)),
+      PassageEstimate(width_m=0.6, centre_y_m=0.0, entrance_x_m=3.2))
+  np.testing.assert_allclose(planner.payload_search_xy_m, (2.05, -0.04))
