@@ -38,6 +38,7 @@ Units: metres, seconds, kilograms, newtons, radians.
 import collections
 import copy
 import dataclasses
+import functools
 import itertools
 import math
 
@@ -45,7 +46,6 @@ import numpy as np
 
 GRAVITY_M_S2 = 9.81
 _OBS = 'quadcopter/'
-_GRAVITY = np.array([0.0, 0.0, -GRAVITY_M_S2])
 _E3 = np.array([0.0, 0.0, 1.0])
 # Slices of the error state.
 _P, _V, _TH, _BG, _BA, _D = (slice(3 * i, 3 * i + 3) for i in range(6))
@@ -134,6 +134,14 @@ class _ImuSample:
   gyro: np.ndarray
   accel: np.ndarray
   thrust_n: float  # The rotors' modelled collective thrust at this instant.
+
+  @functools.cached_property
+  def gyro_list(self):
+    return self.gyro.tolist()
+
+  @functools.cached_property
+  def accel_list(self):
+    return self.accel.tolist()
 
 
 class StateEstimator:
@@ -299,8 +307,7 @@ class StateEstimator:
     for before, after in itertools.pairwise(self._samples):
       self._predict(nominal, before, after)
     covariance = self._covariance.copy()
-    covariance[np.diag_indices(_N)] += (len(self._samples) - 1) * (
-        self._process_var)
+    covariance.flat[::_N + 1] += (len(self._samples) - 1) * self._process_var
     if self._exact_pose:
       nominal.position, nominal.velocity = position, velocity
       nominal.quaternion = quaternion
@@ -333,30 +340,47 @@ class StateEstimator:
 
     Replaces `nominal`'s fields (never writes into their arrays, so a
     shallow copy is a copy) and, if given, propagates `covariance` in place.
+    On Python floats: on 3- and 4-vectors numpy's per-call cost is most of
+    the work.
     """
     dt = self._dt
-    rates = 0.5 * (before.gyro + after.gyro) - nominal.gyro_bias
-    specific = 0.5 * (before.accel + after.accel) - nominal.accel_bias
-    rotation = _rotation(nominal.quaternion)
-    step_rotation = _quat_exp(rates * dt)
-    quaternion = _normalized(_quat_multiply(nominal.quaternion, step_rotation))
-    mean_rotation = 0.5 * (rotation + _rotation(quaternion))
-    accel = mean_rotation @ specific + _GRAVITY
-    nominal.position = nominal.position + nominal.velocity * dt + (
-        0.5 * dt * dt) * accel
-    nominal.velocity = nominal.velocity + accel * dt
-    nominal.quaternion = quaternion
+    bgx, bgy, bgz = nominal.gyro_bias.tolist()
+    bax, bay, baz = nominal.accel_bias.tolist()
+    (g0x, g0y, g0z), (g1x, g1y, g1z) = before.gyro_list, after.gyro_list
+    (a0x, a0y, a0z), (a1x, a1y, a1z) = before.accel_list, after.accel_list
+    rates = (0.5 * (g0x + g1x) - bgx, 0.5 * (g0y + g1y) - bgy,
+             0.5 * (g0z + g1z) - bgz)
+    sx, sy, sz = (0.5 * (a0x + a1x) - bax, 0.5 * (a0y + a1y) - bay,
+                  0.5 * (a0z + a1z) - baz)
+    q0 = nominal.quaternion.tolist()
+    step = _exp_floats(rates[0] * dt, rates[1] * dt, rates[2] * dt)
+    q1 = _unit_floats(_multiply_floats(q0, step))
+    r0, r1 = _rotation_floats(q0), _rotation_floats(q1)
+    m = [0.5 * (u + w) for u, w in zip(r0, r1)]
+    ax = m[0] * sx + m[1] * sy + m[2] * sz
+    ay = m[3] * sx + m[4] * sy + m[5] * sz
+    az = m[6] * sx + m[7] * sy + m[8] * sz - GRAVITY_M_S2
+    px, py, pz = nominal.position.tolist()
+    vx, vy, vz = nominal.velocity.tolist()
+    half = 0.5 * dt * dt
+    nominal.position = np.array([px + vx * dt + half * ax,
+                                 py + vy * dt + half * ay,
+                                 pz + vz * dt + half * az])
+    nominal.velocity = np.array([vx + ax * dt, vy + ay * dt, vz + az * dt])
+    nominal.quaternion = np.array(q1)
     if covariance is None:
       return
+    mean_rotation = np.array(m).reshape(3, 3)
+    rotated_skew = mean_rotation @ np.array(
+        [[0.0, -sz, sy], [sz, 0.0, -sx], [-sy, sx, 0.0]])
     phi = self._phi  # The constant blocks are set once, in __init__.
-    rotated_skew = mean_rotation @ _skew(specific)
-    phi[_P, _TH] = -0.5 * dt * dt * rotated_skew
-    phi[_P, _BA] = -0.5 * dt * dt * mean_rotation
+    phi[_P, _TH] = -half * rotated_skew
+    phi[_P, _BA] = -half * mean_rotation
     phi[_V, _TH] = -dt * rotated_skew
     phi[_V, _BA] = -dt * mean_rotation
-    phi[_TH, _TH] = _rotation(step_rotation).T
+    phi[_TH, _TH] = np.array(_rotation_floats(step)).reshape(3, 3).T
     covariance[:] = phi @ covariance @ phi.T
-    covariance[np.diag_indices(_N)] += self._process_var
+    covariance.flat[::_N + 1] += self._process_var
 
   def _update(self, position, velocity, quaternion, sample):
     """Fuses the pose of the filter's time and the external acceleration
@@ -375,12 +399,13 @@ class StateEstimator:
     p = self._covariance
     ph = p @ h.T
     innovation = h @ ph
-    innovation[np.diag_indices(12)] += self._measurement_var
-    gain = np.linalg.solve(innovation, ph.T).T
+    innovation.flat[::13] += self._measurement_var
+    gain = ph @ np.linalg.inv(innovation)
     correction = gain @ residual
     p -= gain @ ph.T
     # Rounding must not make it lose its symmetry.
-    p[:] = 0.5 * (p + p.T)
+    p += p.T
+    p *= 0.5
     x.position = x.position + correction[_P]
     x.velocity = x.velocity + correction[_V]
     x.quaternion = _normalized(_quat_multiply(x.quaternion,
@@ -391,15 +416,8 @@ class StateEstimator:
 
 
 # -- Rotations (quaternions w, x, y, z; rotation vectors in radians) ----------
-
-
 # These unpack to Python floats first: on 3- and 4-vectors, numpy's scalar
 # arithmetic costs more than the arithmetic.
-
-
-def _skew(v):
-  x, y, z = v.tolist()
-  return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
 def _normalized(q):
@@ -436,6 +454,36 @@ def _quat_log(q):
   if sine < 1e-12:
     return 2.0 * q[1:]
   return q[1:] * (2.0 * math.atan2(sine, q[0]) / sine)
+
+
+def _unit_floats(q):
+  norm = math.sqrt(sum(v * v for v in q))
+  return [v / norm for v in q]
+
+
+def _multiply_floats(a, b):
+  w1, x1, y1, z1 = a
+  w2, x2, y2, z2 = b
+  return [w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+          w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+          w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+          w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2]
+
+
+def _exp_floats(x, y, z):
+  angle = math.sqrt(x * x + y * y + z * z)
+  if angle < 1e-12:
+    return [1.0, 0.5 * x, 0.5 * y, 0.5 * z]
+  scale = math.sin(angle / 2) / angle
+  return [math.cos(angle / 2), scale * x, scale * y, scale * z]
+
+
+def _rotation_floats(q):
+  """The rotation matrix of a unit quaternion, row by row, 9 floats."""
+  w, x, y, z = q
+  return [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+          2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+          2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]
 
 
 def _rotation(q):
