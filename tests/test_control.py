@@ -541,7 +541,8 @@ class TestGainsForRotorLag:
 def _take_off_and_hover(env, height_m, duration_s, gains):
   """Takes off from the floor and hovers as the scripted agent's pieces do.
 
-  Returns times after the take-off (3 s) and the hub's true errors.
+  Returns times after the take-off (3 s), the hub's true errors and its
+  tilts (rad).
   """
   timestep = env.reset()
   calibration = env.task.calibration
@@ -553,7 +554,7 @@ def _take_off_and_hover(env, height_m, duration_s, gains):
       calibration, gains.for_rotor_lag(sheet.rotor_time_constant_s))
   start = hub.xpos.copy()
   climb = _minimum_jerk(start, (start[0], start[1], height_m), 0.0, 3.0)
-  forces, times, errors = np.zeros(4), [], []
+  forces, times, errors, tilts = np.zeros(4), [], [], []
   for k in range(int(round((3.0 + duration_s) / dt_s))):
     state = estimator.step(timestep.observation, forces)
     reference = climb(k * dt_s)
@@ -568,7 +569,8 @@ def _take_off_and_hover(env, height_m, duration_s, gains):
     if k * dt_s >= 3.0:
       times.append(k * dt_s - 3.0)
       errors.append(hub.xpos - reference.position)
-  return np.array(times), np.array(errors)
+      tilts.append(np.arccos(np.clip(hub.xmat[8], -1.0, 1.0)))
+  return np.array(times), np.array(errors), np.array(tilts)
 
 
 @pytest.fixture(scope='module')
@@ -590,7 +592,7 @@ class TestHoverInTheWind:
 
   @pytest.mark.parametrize('feedforward', [1.0, 0.0])
   def test_hover_holds_in_a_steady_wind(self, windy_env, feedforward):
-    times, errors = _take_off_and_hover(
+    times, errors, _ = _take_off_and_hover(
         windy_env, 1.5, 10.0,
         control.FlightGains(disturbance_feedforward=feedforward))
     held = np.linalg.norm(errors[times >= 4.0], axis=1)
@@ -599,3 +601,15 @@ class TestHoverInTheWind:
       assert held.max() < 0.05
     else:
       assert np.sqrt(np.mean(held ** 2)) > 0.05
+
+  def test_hover_in_harsh_gusts(self):
+    # Seed 1 of the harsh preset: a 2.9 m/s wind with gusts of 1.5 m/s,
+    # rotors of 75 ms, a pose 40 ms late with 3 cm of noise and a 5 cm bias.
+    # The agent before the estimator, on the raw pose, tipped over here.
+    env = morph_tasks.load('paper_box', seed=1, conditions='harsh')
+    for obs in env.task.vehicle.observables.vision:
+      obs.enabled = False
+    times, errors, tilts = _take_off_and_hover(env, 1.5, 15.0,
+                                               control.FlightGains())
+    assert tilts.max() < np.deg2rad(35.0)
+    assert np.sqrt(np.mean(np.sum(errors ** 2, axis=1))) < 0.15
