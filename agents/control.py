@@ -245,6 +245,10 @@ def saturate_rotors(allocation, thrust_n, torques_nm, max_thrust_n,
   base = [thrust * s + d for s, d in zip(share, attitude)]
   yaw_scale = 1.0
   for b, dy in zip(base, yaw):
+    # A rotor with no yaw share has nothing to scale; a base that rounding
+    # put a hair outside [0, max_thrust_n] is clipped below.
+    if dy == 0.0:
+      continue
     if b + dy * yaw_scale > max_thrust_n:
       yaw_scale = max(0.0, (max_thrust_n - b) / dy)
     elif b + dy * yaw_scale < 0.0:

@@ -144,6 +144,17 @@ class TestSaturation:
     assert 0.0 < wrench[3] < 5.0
     assert min(forces) >= 0.0 and max(forces) <= 15.0
 
+  def test_rounding_at_a_rotor_limit_without_yaw(self, calibration):
+    # Met in flight: the thrust window's low end puts a rotor at zero up to
+    # rounding (a base of about -1e-16) while no yaw is asked for.
+    allocation = self._allocation(calibration)
+    forces, (_, _, yaw) = control.saturate_rotors(
+        allocation, 28.299900000000004,
+        (-3.0917092867735922, 0.7897673063260926, 0.0), 15.0,
+        (21.224925000000002, 35.374875))
+    assert not yaw
+    assert min(forces) >= 0.0 and max(forces) <= 15.0
+
   def test_thrust_beyond_the_rotors_is_capped(self, calibration):
     allocation = self._allocation(calibration)
     forces, (_, thrust, _) = control.saturate_rotors(
