@@ -85,7 +85,8 @@ class HoverAlignEnv(gymnasium.Env):
     self._env = morph_tasks.load(task, seed=seed, **overrides)
     vehicle = self._env.task.vehicle
     # Pictures nobody looks at cost most of a step: render only the one used.
-    vehicle.observables.front_camera.enabled = False
+    for obs in vehicle.observables.vision:
+      obs.enabled = False
     vehicle.observables.down_camera.enabled = camera
     self._camera = camera
     self._controller = control.FlightController(self._env.task.calibration)
