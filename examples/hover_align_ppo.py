@@ -26,14 +26,17 @@ import numpy as np
 
 FLAGS = flags.FLAGS
 VARIANTS = ('state', 'camera')
-# PPO settings per variant, the same but for the policy. The picture gives
-# 64 features instead of SB3's default 256, beside the 13 state values: a
-# run with 256, 512 actions an update and 4 epochs stalled at a 1.1 m final
-# distance.
+# PPO settings per variant, the same but for the policy. The camera's actor
+# and critic have a CNN each: with one CNN shared by both, whose gradients
+# the critic's large value errors (returns of -30 to -160) dominate, runs
+# stalled at about a metre's final distance (a return of -80), with SB3's
+# default 256 picture features, 512 actions an update and 4 epochs, and
+# again with 64 features and these settings.
 _PPO = dict(n_steps=1024, batch_size=64, n_epochs=10)
 PPO_KWARGS = {
     'state': dict(policy='MlpPolicy', **_PPO),
     'camera': dict(policy='MultiInputPolicy', policy_kwargs=dict(
+        share_features_extractor=False,
         features_extractor_kwargs=dict(cnn_output_dim=64)), **_PPO),
 }
 ROLLING_EPISODES = 20  # Episodes per point of the plotted rolling mean.
