@@ -69,6 +69,8 @@ _TRAIN_AFTER_RENDER = textwrap.dedent("""
     obs, _ = env.reset(seed=0)
     assert obs['image'].any(), 'no picture rendered'
     assert 'triton' not in sys.modules
+    import torch
+    torch.set_num_threads(1)  # Threads fight over the 2 cores: 4x slower.
     from stable_baselines3 import PPO
     model = PPO('MultiInputPolicy', env, n_steps=128, batch_size=64,
                 n_epochs=1, seed=0, device='cpu')
