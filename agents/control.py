@@ -39,6 +39,10 @@ import numpy as np
 GRAVITY_M_S2 = 9.81
 # The tilt compensation 1 / cos(tilt) never grows beyond 1 / this.
 _MIN_TILT_COSINE = 0.5
+# The true mass over the data sheet's that the feed-forward believes of the
+# external force's vertical part is kept within these (ground effect and
+# gusts move it too).
+_MIN_MASS_RATIO, _MAX_MASS_RATIO = 0.8, 2.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -317,8 +321,9 @@ class FlightController:
         the floor or a payload and the errors say nothing about the flight.
       external_accel_m_s2: the estimated external acceleration (world frame,
         m/s^2 per kilogram of the vehicle's mass); its horizontal part is
-        cancelled by feed-forward (the vertical one is the altitude
-        integrator's, which also carries a payload's weight).
+        cancelled by feed-forward, shared by the mass its vertical part
+        implies (the vertical force itself is the altitude integrator's,
+        which also carries a payload's weight).
 
     Returns:
       (4,) array of rotor forces within [0, max_thrust_n].
@@ -346,10 +351,14 @@ class FlightController:
     # Lateral: PID to an acceleration, limited in size and in tilt.
     ex, ey = rx - px, ry - py
     ex_p, ey_p = _clip_norm(ex, ey, g.max_position_error_xy_m)
-    dx, dy = _clip_norm(
-        -g.disturbance_feedforward * float(external_accel_m_s2[0]),
-        -g.disturbance_feedforward * float(external_accel_m_s2[1]),
-        g.max_disturbance_feedforward_m_s2)
+    # The estimate is per kilogram of the data sheet's mass. Its vertical
+    # part says how much more the vehicle really weighs (a carried payload,
+    # mass error), and that much more mass shares the push.
+    ex_x, ex_y, ex_z = _floats(external_accel_m_s2)
+    share = g.disturbance_feedforward / min(
+        max(1.0 - ex_z / GRAVITY_M_S2, _MIN_MASS_RATIO), _MAX_MASS_RATIO)
+    dx, dy = _clip_norm(-share * ex_x, -share * ex_y,
+                        g.max_disturbance_feedforward_m_s2)
     ax = (g.kp_xy * ex_p + g.kd_xy * (rvx - vx) + rax + dx
           + _clip(g.ki_xy * integral[1], g.max_integrator_xy_m_s2))
     ay = (g.kp_xy * ey_p + g.kd_xy * (rvy - vy) + ray + dy

@@ -458,20 +458,24 @@ class TestClosedLoop:
 
 
 def _fly_estimated(env, reference, duration_s, side_force_n, force_on_s,
-                   gains=control.FlightGains()):
+                   gains=control.FlightGains(), believed_mass_fraction=1.0):
   """Hovers on the state estimator's belief while the test pushes the hub.
 
   The push is the world's, applied by the test to the vehicle's body
   (`xfrc_applied`); the agent only sees what it does to the IMU and pose.
-  Returns times and the hub's true positions.
+  `believed_mass_fraction` below 1 gives the agent a data sheet lighter
+  than the vehicle, as a carried payload does. Returns times and the hub's
+  true positions.
   """
   timestep = env.reset()
   physics = env.physics
-  calibration = env.task.calibration
+  calibration = dataclasses.replace(
+      env.task.calibration,
+      mass_kg=env.task.calibration.mass_kg * believed_mass_fraction)
   vehicle = env.task.vehicle
   vehicle.set_pose(physics, position=reference.position,
                    quaternion=(1.0, 0.0, 0.0, 0.0))
-  hover_n = np.full(4, calibration.mass_kg * GRAVITY_M_S2 / 4)
+  hover_n = np.full(4, env.task.calibration.mass_kg * GRAVITY_M_S2 / 4)
   timestep = env.step(np.append(hover_n, 0.0))
   hub = physics.bind(vehicle.body)
   dt_s = env.control_timestep()
@@ -498,12 +502,18 @@ class TestDisturbanceRejection:
 
   SIDE_FORCE_N = (0.0, 1.5, 0.0)
 
-  @pytest.mark.parametrize('feedforward', [1.0, 0.0])
-  def test_hover_against_a_steady_side_force(self, env, feedforward):
+  # A believed mass of 0.8 is a vehicle 25 % heavier than its data sheet,
+  # as with a payload: the push moves more mass, and fed forward in full as
+  # if it did not, it held the hub 2 cm on the other side.
+  @pytest.mark.parametrize('feedforward, believed_mass_fraction', [
+      (1.0, 1.0), (1.0, 0.8), (0.0, 1.0)])
+  def test_hover_against_a_steady_side_force(self, env, feedforward,
+                                             believed_mass_fraction):
     reference = control.Reference((0.0, 0.0, HOVER_HEIGHT_M))
     times, positions = _fly_estimated(
         env, reference, 8.0, self.SIDE_FORCE_N, force_on_s=1.0,
-        gains=control.FlightGains(disturbance_feedforward=feedforward))
+        gains=control.FlightGains(disturbance_feedforward=feedforward),
+        believed_mass_fraction=believed_mass_fraction)
     errors = np.linalg.norm(positions - reference.position, axis=1)
     held = errors[times >= 4.0]
     if feedforward:
