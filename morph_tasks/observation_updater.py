@@ -18,14 +18,17 @@ same random numbers), with less Python around them:
   schedule and the buffered readings stand relative to the current step,
   so it is computed once for each such situation and then looked up.
   Variations (callables) are drawn every time, as composer does.
-- An observable without delay whose buffer holds one reading, read without
-  a buffer dimension (this project's environment strips it), keeps just that
-  reading instead of composer's deques of in-flight observations.
+- An observable whose buffer holds one reading, read without a buffer
+  dimension (this project's environment strips it), keeps just that reading
+  (and, with a delay and a regular plan, the readings on their way) instead
+  of composer's deques of in-flight observations.
 - `get_observation` reads a flat list made at reset.
 
 Written against dm_control 1.0.52's updater and buffer (setup.cfg pins it):
 it reads their private fields.
 """
+
+import collections
 
 import numpy as np
 from dm_control.composer.observation import obs_buffer
@@ -60,6 +63,48 @@ class _LatestReading(obs_buffer.Buffer):
     return self._latest.copy()
 
 
+class _DelayedReading(obs_buffer.Buffer):
+  """A `Buffer` of size one, no buffer dimension, for a regular schedule.
+
+  For an observable planned without composer's search (`_REGULAR`), which
+  never asks this buffer what is pending. Made from composer's buffer after
+  the reset's first reading. `read` gives what composer's buffer gives: a
+  copy of the newest reading that has arrived (an inserted reading arrives
+  `delay` steps after it was taken), else the padding (the first reading,
+  or zeros). Pending readings as (arrival, value) pairs in order of
+  arrival, not composer's in-flight objects.
+  """
+
+  def __init__(self, buffer):
+    super().__init__(buffer_size=1, shape=buffer.shape, dtype=buffer.dtype,
+                     strip_singleton_buffer_dim=True)
+    # Composer's buffer after the reset's first reading: what has arrived
+    # (that reading, or the padding) and what is on its way.
+    self._arrived = buffer._arrived_deque[-1].value  # pylint: disable=protected-access
+    self._pending = collections.deque(
+        (o.arrival, o.value) for o in buffer._pending_deque)  # pylint: disable=protected-access
+
+  def _deliver(self, timestamp):
+    pending = self._pending
+    while pending and pending[0][0] <= timestamp:
+      self._arrived = pending.popleft()[1]
+
+  def insert(self, timestamp, delay, value):
+    self._deliver(timestamp)
+    # A fixed delay on a schedule that moves forward: readings arrive in the
+    # order they were taken.
+    arrival = timestamp + delay
+    if self._pending and arrival < self._pending[-1][0]:
+      raise ValueError(f'a reading arriving at step {arrival} after one '
+                       f'arriving at {self._pending[-1][0]}: the schedule is '
+                       'not regular')
+    self._pending.append((arrival, np.array(value)))
+
+  def read(self, current_time):
+    self._deliver(current_time)
+    return self._arrived.copy()
+
+
 class Updater(updater_lib.Updater):
   """`composer.observation.Updater`, the same readings with less overhead.
 
@@ -81,16 +126,18 @@ class Updater(updater_lib.Updater):
   def reset(self, physics, random_state):
     super().reset(physics, random_state)
     steps = self._physics_steps_per_control_step
-    for enabled in self._enabled_list:
-      buffer = enabled.buffer
-      if (buffer._has_buffer_dim  # pylint: disable=protected-access
-          or enabled.buffer_size != 1 or enabled.delay != 0):
-        continue
-      # The reading the reset took, as composer's buffer holds it.
-      latest = buffer._arrived_deque[-1].value  # pylint: disable=protected-access
-      enabled.buffer = _LatestReading(buffer, latest)
     self._plan_kinds = [(enabled, _plan_kind(enabled, steps))
                         for enabled in self._enabled_list]
+    for enabled, kind in self._plan_kinds:
+      buffer = enabled.buffer
+      if buffer._has_buffer_dim or enabled.buffer_size != 1:  # pylint: disable=protected-access
+        continue
+      if enabled.delay == 0:
+        # The reading the reset took, as composer's buffer holds it.
+        latest = buffer._arrived_deque[-1].value  # pylint: disable=protected-access
+        enabled.buffer = _LatestReading(buffer, latest)
+      elif kind is _REGULAR:
+        enabled.buffer = _DelayedReading(buffer)
     self._flat = None if self._is_nested else [
         (name, enabled.buffer, enabled.observable.aggregator)
         for name, enabled in self._enabled_structure.items()]
