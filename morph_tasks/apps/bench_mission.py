@@ -24,11 +24,13 @@ from morph_tasks import runner
 
 # Components of the mission split, in table order. `sensor_noise` is the
 # world's noise models (the observables' corruptors), `task_hooks` includes
-# the world's disturbances (applied in the task's hooks).
+# the world's disturbances (applied in the task's hooks); `estimation` is
+# the agent's state estimator, `agent_other` the rest of its step (planner,
+# grasp, bookkeeping).
 SPLIT_COMPONENTS = (
     'physics', 'task_hooks', 'observations', 'sensor_noise', 'camera_render',
-    'perception', 'control', 'agent_other', 'reset', 'composer_other',
-    'runner_other')
+    'perception', 'estimation', 'control', 'agent_other', 'reset',
+    'composer_other', 'runner_other')
 
 
 class Clock:
@@ -155,6 +157,7 @@ _MISSING = object()
 def _instrumentation(timer, env):
   """What to wrap in `env`'s mission, as (owner, name) -> wrapper."""
   from agents import control  # pylint: disable=g-import-not-at-top
+  from agents import estimation  # pylint: disable=g-import-not-at-top
   from agents import perception_marker  # pylint: disable=g-import-not-at-top
   from agents import perception_passage  # pylint: disable=g-import-not-at-top
   from agents import perception_payload  # pylint: disable=g-import-not-at-top
@@ -193,6 +196,7 @@ def _instrumentation(timer, env):
     for name in dir(module):
       if name.startswith('detect_') and callable(getattr(module, name)):
         wrap(module, name, 'perception')
+  wrap(estimation.StateEstimator, 'step', 'estimation')
   wrap(control.FlightController, '__call__', 'control')
   wrap(scripted.ScriptedAgent, 'step', 'agent_other')
   wrap(type(env), 'reset', 'reset')
