@@ -63,10 +63,12 @@ def run_episode(env, agent, on_step=None, stage_frame_camera=None,
   frames = {}
   done_since_s = None
   phase_start = (None, 0.0)
+  payload_estimate = dict(value=None, row=None)
   while True:
     action = agent.step(timestep)
     if trace['time_s']:  # The agent's answer to the last row's time step.
       _record_command(trace, agent)
+      _note_payload_estimate(payload_estimate, agent, len(trace['time_s']) - 1)
     timestep = env.step(action)
     _record_observation(trace, timestep)
     phase, time_s = getattr(agent, 'phase', None), trace['time_s'][-1]
@@ -88,8 +90,22 @@ def run_episode(env, agent, on_step=None, stage_frame_camera=None,
         break
   _record_command(trace, None)  # The last time step gets no answer.
   _add_ground_truth(trace, task)
-  return EpisodeResult(metrics=episode_metrics(task, trace, agent),
+  return EpisodeResult(metrics=episode_metrics(
+      task, trace, agent, payload_estimate_row=payload_estimate['row']),
                        trace=trace, world=task.world.as_dict(), frames=frames)
+
+
+def _note_payload_estimate(latest, agent, row):
+  """Remembers the row at which the agent last revised its payload position.
+
+  A payload can move before the agent has seen it (a ball rolling in the
+  wind), so the estimate is judged against where the payload was when the
+  agent formed it, not where it started.
+  """
+  estimates = getattr(agent, 'estimates', None) or {}
+  value = estimates.get('payload_position_xy_m')
+  if value is not None and value != latest['value']:
+    latest['value'], latest['row'] = value, row
 
 
 def _record_observation(trace, timestep):
@@ -132,8 +148,13 @@ def _add_ground_truth(trace, task):
   trace['footprint_area_m2'] = [metrics_lib.footprint_area(t) for t in tips]
 
 
-def episode_metrics(task, trace, agent=None):
-  """The metrics of SPEC.md section 7 for a finished episode."""
+def episode_metrics(task, trace, agent=None, payload_estimate_row=None):
+  """The metrics of SPEC.md section 7 for a finished episode.
+
+  `payload_estimate_row`: the trace row at which the agent last revised its
+  payload position estimate (None: the first row); the estimate is compared
+  with the payload's true position then.
+  """
   progress, world, log = task.progress, task.world, task.log
   time_s = np.asarray(trace['time_s'])
   end_s = (progress.success_time_s if progress.success_time_s is not None
@@ -168,7 +189,7 @@ def episode_metrics(task, trace, agent=None):
   goal = np.array([world.drop_x_m, world.drop_y_m,
                    task.payload.resting_height_m])
   estimates = getattr(agent, 'estimates', None) or {}
-  payload_start = log.array('payload')[0]
+  payload_when_estimated = log.array('payload')[payload_estimate_row or 0]
   position_estimate = estimates.get('payload_position_xy_m')
   passage_estimate = estimates.get('passage_width_m')
 
@@ -197,7 +218,7 @@ def episode_metrics(task, trace, agent=None):
       wall_contacts=int(task.wall_contacts),
       payload_position_error_m=(
           None if position_estimate is None else float(np.linalg.norm(
-              np.asarray(position_estimate) - payload_start[:2]))),
+              np.asarray(position_estimate) - payload_when_estimated[:2]))),
       payload_size_error_pct=metrics_lib.relative_error_pct(
           estimates.get('payload_width_m'), float(world.payload_size_m)),
       shape_true=world.payload_shape,

@@ -295,3 +295,40 @@ def test_rms_compares_reference_and_position_at_the_same_instant(env):
   assert z[-1] - z[0] > 0.05  # It climbed: one step's lag would show.
   assert m['rms_position_error_m'] < 1e-9
   assert m['max_z_overshoot_m'] < 1e-9
+
+
+class _PayloadWatcher:
+  """A test agent: stays on the floor and reports the payload's true xy at
+  one step (a test harness may read the simulator; an agent may not)."""
+
+  def __init__(self, env, report_at_step, steps):
+    self._env, self._report_at, self._steps = env, report_at_step, steps
+    self._count = 0
+    self.estimates = {}
+    self.done = False
+
+  def step(self, timestep):
+    del timestep
+    self._count += 1
+    if self._count == self._report_at:
+      payload = self._env.physics.bind(self._env.task.payload.geom).xpos
+      self.estimates = dict(payload_position_xy_m=tuple(
+          float(v) for v in payload[:2]))
+    self.done = self._count >= self._steps
+    self.abort_reason = 'test_over' if self.done else None
+    return np.zeros(5)
+
+
+def test_payload_estimate_is_judged_where_the_payload_was_when_formed():
+  # A ball rolls away in a 5 m/s wind; the estimate was right when made.
+  env = morph_tasks.load('paper_sphere', seed=0, conditions=dict(
+      base='ideal', air_density_kg_m3=1.204, wind_mean_speed_m_s=5.0,
+      payload_rolling_friction_m=0.001))
+  agent = _PayloadWatcher(env, report_at_step=100, steps=250)
+  result = runner.run_episode(env, agent)
+  rolled_m = np.hypot(*(np.array(result.trace['payload_x_m'][-1:]
+                                 + result.trace['payload_y_m'][-1:])
+                        - (result.trace['payload_x_m'][0],
+                           result.trace['payload_y_m'][0])))
+  assert rolled_m > 0.1  # It did roll, before and after the estimate.
+  assert result.metrics['payload_position_error_m'] < 1e-6
