@@ -1,8 +1,15 @@
 """The phase-wise mission planner.
 
 takeoff -> approach -> scouting -> alignment -> descent -> grasp -> lift ->
-transport -> passage -> release -> exit -> done, with `landing` (then
-`landed`) when the mission is infeasible and the vehicle gives up safely.
+transport -> passage -> release -> settle -> exit -> done, with `landing`
+(then `landed`) when the mission is infeasible and the vehicle gives up
+safely.
+
+Every phase that waits (for a detection, a settle, a force) has a limit,
+past which the planner gives up with a safe landing and the reason
+(`WAIT_REASONS`); the phases' own looks again come first. The payload's
+handling (trial lift and carry check, set down and retry, release, settle
+check, refusal) is in `handling.py`.
 
 The planner turns the mission brief and what perception reports into a
 smooth reference, planned a segment at a time from where the previous
@@ -14,8 +21,9 @@ import dataclasses
 
 import numpy as np
 
-from agents import grasp as grasp_lib
 from agents import beliefs as beliefs_lib
+from agents import grasp as grasp_lib
+from agents import handling
 from agents import trajectory
 
 @dataclasses.dataclass(frozen=True)
@@ -39,8 +47,15 @@ class MissionBrief:
 
 
 PHASES = ('takeoff', 'approach', 'scouting', 'alignment', 'descent', 'grasp',
-          'lift', 'transport', 'passage', 'release', 'exit', 'done',
+          'lift', 'transport', 'passage', 'release', 'settle', 'exit', 'done',
           'landing', 'landed')
+
+# The refusal when a phase has waited past its limit for what it waits for.
+WAIT_REASONS = {'alignment': 'payload_not_localized',
+                'grasp': 'grasp_timed_out',
+                'transport': 'passage_not_seen',
+                'release': 'drop_zone_not_reached',
+                'settle': 'payload_not_at_rest_in_zone'}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -109,13 +124,46 @@ class PlannerParameters:
   release_open_s: float = 0.8
   exit_distance_m: float = 1.0
   max_grasp_attempts: int = 3
+  # The trial lift raises the payload this little (a drop from there is a
+  # set-down, and the task counts a payload as lifted from 5 cm) and holds
+  # `carry_check_s` while the tips and the thrust confirm the load.
+  trial_lift_m: float = 0.02
+  carry_check_s: float = 1.0
+  # The altitude loop must carry at least this much beyond the bare
+  # vehicle; a lighter load cannot be told from its wander.
+  min_carried_mass_kg: float = 0.08
+  # The zone marker's radius (the brief's standard zone), less a margin for
+  # the down camera's error: a payload seen beyond it is placed again.
+  drop_zone_radius_m: float = 0.3
+  drop_zone_margin_m: float = 0.05
+  max_placements: int = 2
+  # Looking for it at rest after the release: this long per look, two looks.
+  settle_look_s: float = 2.5
+  # Farther than this from the zone it may lie near the barrier, which the
+  # cameras do not see from here: it is not fetched.
+  max_replace_distance_m: float = 1.0
+  # How long (s) a phase may wait, once its motion has ended, for what it
+  # waits for: longer than the phase's own waits before it looks again
+  # (alignment_max_wait_s, passage_max_wait_s, marker_max_wait_s); the
+  # others wait for nothing but settle times shorter than
+  # `phase_wait_limit_s`.
+  alignment_wait_limit_s: float = 6.0
+  grasp_wait_limit_s: float = 8.0
+  transport_wait_limit_s: float = 10.0
+  release_wait_limit_s: float = 6.0
+  settle_wait_limit_s: float = 6.0
+  phase_wait_limit_s: float = 3.0
   max_payload_width_m: float = 0.30  # Wider than this: too big for the cage.
   landing_offset_m: float = 0.9  # Land this far short of the payload.
   landed_height_margin_m: float = 0.03
 
 
-class MissionPlanner:
-  """Decides the phase, the reference, and (through the grasp) theta_m."""
+class MissionPlanner(handling.PayloadHandling):
+  """Decides the phase, the reference, and (through the grasp) theta_m.
+
+  The flight phases are here; grasp, lift, release, settle and the refusal
+  are in `handling.PayloadHandling`.
+  """
 
   def __init__(self, calibration, parameters=PlannerParameters(),
                grasp_parameters=grasp_lib.GraspParameters()):
@@ -144,6 +192,13 @@ class MissionPlanner:
     self.abort_reason = None
     self.grasp_attempts = 0
     self.grasp_record = None  # The force check at lift-off.
+    self.placements = 0
+    self.abort_time_s = None
+    self._deadline_s = np.inf
+    self._carried_mass_kg = None
+    self._placing_again = False  # Picked up in the zone, to place it again.
+    self._through = False  # Past the passage.
+    self._settle_looks = 0
 
   # -- Public state ---------------------------------------------------------
 
@@ -163,8 +218,10 @@ class MissionPlanner:
     The brief's nominal pickup until the payload has been seen well enough
     to descend on; then where it was seen, so that a payload a failed grasp
     (or the wind) moved stays the one followed, not a distractor nearer
-    the nominal spot.
+    the nominal spot. Released, it is looked for where it was set down.
     """
+    if self.phase == 'settle' and self.drop_target_xy_m is not None:
+      return tuple(self.drop_target_xy_m)
     if self.payload is not None:
       return tuple(self.payload.position_xy_m)
     return self._brief.pickup_xy_m
@@ -173,15 +230,21 @@ class MissionPlanner:
   def done(self):
     return self.phase in ('done', 'landed')
 
+  @property
+  def deadline_s(self):
+    """When this phase will have waited too long (inf: it does not wait)."""
+    return self._deadline_s
+
   def reference(self, time_s):
     return self._segment.sample(time_s)
 
   def wants_down_camera(self):
-    return self.phase in ('approach', 'scouting', 'alignment') or (
+    return self.phase in ('approach', 'scouting', 'alignment', 'settle') or (
         self.phase == 'release' and self._looking_for_marker)
 
   def wants_front_camera(self):
-    return self.phase in ('approach', 'scouting', 'alignment', 'transport')
+    return not self._through and self.phase in (
+        'approach', 'scouting', 'alignment', 'transport')
 
   # -- Stepping -------------------------------------------------------------
 
@@ -203,6 +266,9 @@ class MissionPlanner:
            marker_estimate=None):
     """Advances the mission one control step; returns theta_m (rad)."""
     self.beliefs.add(payload_estimate, passage_estimate, marker_estimate)
+    if time_s > self._deadline_s:
+      self._abort(time_s, WAIT_REASONS.get(self.phase,
+                                           f'{self.phase}_timed_out'))
     getattr(self, f'_step_{self.phase}')(time_s, tip_forces_n)
     return self.grasp.command(time_s, tip_forces_n)
 
@@ -223,7 +289,7 @@ class MissionPlanner:
     del tip_forces_n
     if self._stage == 0 and self._finished(time_s,
                                            settle_s=self._p.passage_settle_s):
-      self._scouting_radius_m = self._safe_scouting_radius()
+      self._scouting_radius_m = self._safe_scouting_radius(time_s)
       pickup = np.asarray(self._brief.pickup_xy_m, float)
       circle_start = np.array([pickup[0], pickup[1] + self._scouting_radius_m,
                                self._p.flight_height_m])
@@ -235,13 +301,21 @@ class MissionPlanner:
           self._p.scouting_omega_rad_s, self._p.flight_height_m, time_s)
       self._enter('scouting', time_s, circle)
 
-  def _safe_scouting_radius(self):
-    """r_s, shrunk so that the open members stay clear of a seen barrier."""
+  def _safe_scouting_radius(self, time_s):
+    """r_s, shrunk so that the members stay clear of a seen barrier.
+
+    Where even the smallest circle would bring the open members too near,
+    they close part way first, just enough.
+    """
     passage = self.beliefs.passage_guess()
     if passage is None:
       return self._p.scouting_radius_m
-    room = (passage.entrance_x_m - self._p.barrier_clearance_m
-            - self._calibration.open_reach_m - self._brief.pickup_xy_m[0])
+    pickup_x = self._brief.pickup_xy_m[0]
+    self._keep_clear_of_barrier(time_s,
+                                pickup_x + self._p.min_scouting_radius_m)
+    reach = self._calibration.reach_at(
+        self.grasp.open_fraction * self._calibration.theta_max_rad)
+    room = passage.entrance_x_m - self._p.barrier_clearance_m - reach - pickup_x
     return float(np.clip(room, self._p.min_scouting_radius_m,
                          self._p.scouting_radius_m))
 
@@ -257,7 +331,8 @@ class MissionPlanner:
   def _survey_again_or_abort(self, time_s, reason):
     """Flies the scouting circle again from its start, or gives up."""
     self._surveys += 1
-    if self._surveys >= self._p.max_surveys:
+    # Beyond the passage (placing it again) the survey circle is not there.
+    if self._surveys >= self._p.max_surveys or self._through:
       self._abort(time_s, reason)
       return
     self._payload_looks = 0
@@ -276,6 +351,10 @@ class MissionPlanner:
     yaw = 0.0 if estimate.shape == 'sphere' else _nearest_quarter_turn(
         estimate.yaw_rad)
     self._look_started_s = None
+    # On the way to where the payload lies, not the brief's pickup: it may
+    # be nearer the barrier.
+    self._keep_clear_of_barrier(
+        time_s, max(start_state.position[0], estimate.position_xy_m[0]))
     self._enter('alignment', time_s,
                 self._move(start_state, goal, time_s, yaw_rad=yaw))
 
@@ -293,12 +372,15 @@ class MissionPlanner:
         self._look_at_payload_again(time_s)
       return  # Keep hovering until the camera has seen it from here.
     self.payload = estimate
-    passage = self.beliefs.passage_guess()
+    passage = None if self._through else self.beliefs.passage_guess()
     if estimate.width_m > self._p.max_payload_width_m:
       self._abort(time_s, 'payload_too_large_for_cage')
       return
     if passage is not None and not self._passage_feasible(passage):
       self._abort(time_s, 'passage_too_narrow')
+      return
+    if not self._open_for_descent(time_s, estimate):
+      self._abort(time_s, 'payload_too_close_to_barrier')
       return
     goal = np.array([*estimate.position_xy_m, self._grasp_height_m()])
     self._enter('descent', time_s,
@@ -325,26 +407,7 @@ class MissionPlanner:
       self.grasp.begin(time_s, self.payload.width_m)
       self._enter('grasp', time_s, trajectory.Hold(self._end_state(), time_s))
 
-  def _step_grasp(self, time_s, tip_forces_n):
-    del tip_forces_n
-    if self.grasp.status == 'holding':
-      self.grasp_record = self.grasp.last_check
-      goal = self._end_state().position.copy()
-      goal[2] = self._p.flight_height_m
-      self._enter('lift', time_s,
-                  self._vertical(self._end_state(), goal, time_s))
-    elif self.grasp.status == 'failed':
-      self.grasp.release()
-      if self.grasp_attempts >= self._p.max_grasp_attempts:
-        self._abort(time_s, 'grasp_force_check_failed')
-        return
-      # Re-align from above with fresh detections, then try again.
-      self._align(time_s, self.payload, self._end_state())
-
-  def _step_lift(self, time_s, tip_forces_n):
-    del tip_forces_n
-    if not self._finished(time_s, settle_s=0.3):
-      return
+  def _leave_pickup(self, time_s):
     passage = self.beliefs.passage_guess()
     if passage is None:
       # Not seen yet: back off a little, facing the barrier, to widen the
@@ -370,6 +433,9 @@ class MissionPlanner:
   def _step_transport(self, time_s, tip_forces_n):
     del tip_forces_n
     p = self._p
+    if self.grasp.status == 'slipped':
+      self._abort(time_s, 'payload_lost')
+      return
     if not self._finished(time_s, settle_s=p.passage_settle_s):
       return
     if self._look_started_s is None:
@@ -422,119 +488,58 @@ class MissionPlanner:
     del tip_forces_n
     if not self._finished(time_s):
       return
+    self._through = True
+    if self.grasp.status == 'slipped':  # Lost inside: refuse beyond it.
+      self._abort(time_s, 'payload_lost')
+      return
+    # How near the barrier's far side is, the cameras do not tell: from
+    # here the members open only enough to clear the payload.
+    self.grasp.set_open_fraction(time_s, self._around_fraction(self.payload))
     if self._brief.drop_error_m > 0:
       self._look_for_marker(time_s)
     else:
       self._release_over(time_s, self._brief.drop_xy_m, 'brief')
 
-  def _look_for_marker(self, time_s):
-    """From beside the zone: the carried payload hides the floor below."""
-    side = 1.0 if self._marker_looks % 2 == 0 else -1.0
-    look = np.array([self._brief.drop_xy_m[0],
-                     self._brief.drop_xy_m[1]
-                     + side * self._p.marker_look_offset_m,
-                     self._p.flight_height_m])
-    self.beliefs.marker_track.reset()
-    self._looking_for_marker = True
-    self._look_started_s = None
-    self._enter('release', time_s,
-                self._move(self._end_state(), look, time_s, carrying=True))
-
-  def _release_over(self, time_s, target_xy_m, source):
-    self.drop_target_xy_m = np.asarray(target_xy_m, float)
-    self.drop_source = source
-    self._looking_for_marker = False
-    over = np.array([*self.drop_target_xy_m, self._p.flight_height_m])
-    self._enter('release', time_s,
-                self._move(self._end_state(), over, time_s, carrying=True))
-
-  def _step_marker_look(self, time_s):
-    p = self._p
-    if not self._finished(time_s, settle_s=0.3):
-      return
-    if self._look_started_s is None:
-      # Frames from the way here count too: each is placed with the pose
-      # it was taken from.
-      self._look_started_s = time_s
-    marker_xy = self.beliefs.known_marker_xy_m()
-    if marker_xy is not None:
-      self._release_over(time_s, marker_xy, 'marker')
-    elif time_s - self._look_started_s > p.marker_max_wait_s:
-      self._marker_looks += 1
-      if self._marker_looks < 2:
-        self._look_for_marker(time_s)  # From the other side.
-      else:
-        # Not seen from either side: the brief's centre is the best known.
-        self._release_over(time_s, self._brief.drop_xy_m, 'brief')
-
-  def _step_release(self, time_s, tip_forces_n):
-    """Over the zone, down until the payload nearly touches, then open."""
-    del tip_forces_n
-    if self._looking_for_marker:
-      self._step_marker_look(time_s)
-      return
-    if self._stage == 0 and self._finished(time_s, settle_s=0.3):
-      down = np.array([*self.drop_target_xy_m, self._grasp_height_m()
-                       + self._p.release_clearance_m])
-      self._next_stage(self._vertical(self._end_state(), down, time_s))
-    elif self._stage == 1 and self._finished(time_s, settle_s=0.4):
-      self.grasp.release()
-      self._next_stage(trajectory.Hold(self._end_state(), time_s))
-    elif self._stage == 2 and self._finished(time_s,
-                                             settle_s=self._p.release_open_s):
-      up = self._end_state().position.copy()
-      up[2] = self._p.flight_height_m
-      self._enter('exit', time_s, self._vertical(self._end_state(), up, time_s))
-
   def _step_exit(self, time_s, tip_forces_n):
-    """Straight up, then away along the direction of travel."""
+    """Up and away along the direction of travel (planned by the settle)."""
     del tip_forces_n
-    if self._stage == 0 and self._finished(time_s):
-      away = self._end_state().position + np.array(
-          [self._p.exit_distance_m, 0.0, 0.0])
-      self._next_stage(self._move(self._end_state(), away, time_s))
-    elif self._stage == 1 and self._finished(time_s):
+    if self._finished(time_s):
       self._enter('done', time_s, trajectory.Hold(self._end_state(), time_s))
 
   def _step_done(self, time_s, tip_forces_n):
     del time_s, tip_forces_n
-
-  def _step_landing(self, time_s, tip_forces_n):
-    """Clear of the payload, then slowly down onto the open members."""
-    if self._stage == 0 and self._finished(time_s):
-      goal = self._end_state().position.copy()
-      goal[2] = self._calibration.standing_height_m - self._p.landed_height_margin_m
-      self._next_stage(self._vertical(self._end_state(), goal, time_s,
-                                      slow=True))
-    elif self._stage == 1:
-      weight_n = self._calibration.mass_kg * grasp_lib.GRAVITY_M_S2
-      if self._finished(time_s) or np.sum(tip_forces_n) > 0.8 * weight_n:
-        self._enter('landed', time_s, self._segment)
 
   def _step_landed(self, time_s, tip_forces_n):
     del time_s, tip_forces_n
 
   # -- Helpers --------------------------------------------------------------
 
-  def _abort(self, time_s, reason):
-    """Gives up safely: open, move clear of the payload, land."""
-    self.abort_reason = reason
-    self.grasp.release()
-    start = self._segment.sample(time_s)
-    pickup = np.asarray(self._brief.pickup_xy_m, float)
-    clear = np.array([pickup[0] - self._p.landing_offset_m, pickup[1],
-                      self._calibration.standing_height_m + 0.3])
-    self._enter('landing', time_s, self._move(start, clear, time_s))
-
   def _enter(self, phase, time_s, segment):
     self.phase = phase
     self._phase_start_s = time_s
     self._segment = segment
     self._stage = 0
+    self._set_deadline()
 
   def _next_stage(self, segment):
     self._segment = segment
     self._stage += 1
+    self._set_deadline()
+
+  def _set_deadline(self):
+    """The time past which this phase has waited too long (inf: it never
+    waits, or it has its own bound).
+
+    Each wait counts from the end of the motion it follows; a phase entered
+    again (a new look, a new attempt) waits anew, as often as its own count
+    of attempts, looks or placements allows.
+    """
+    if self.phase in ('scouting', 'landing', 'done', 'landed'):
+      self._deadline_s = np.inf
+      return
+    limit = getattr(self._p, f'{self.phase}_wait_limit_s',
+                    self._p.phase_wait_limit_s)
+    self._deadline_s = self._segment.end_time_s + limit
 
   def _finished(self, time_s, settle_s=0.0):
     return time_s >= getattr(self._segment, 'end_time_s', np.inf) + settle_s

@@ -123,11 +123,13 @@ class ScriptedAgent:
         obs, position, quaternion, _pose_sigma_m(seen_from))
     tip_forces = np.asarray(obs[_OBS + 'tip_forces'], float)
     phase_before, grasp_before = self.planner.phase, self.planner.grasp.status
+    if grasp_before == 'holding' and self._integral_before_grasp is not None:
+      self.planner.observe_load(self._carried_mass_kg())
     self.morph_command_rad = self.planner.step(
         time_s, payload_estimate, passage_estimate, tip_forces,
         marker_estimate)
     self.reference = self.planner.reference(time_s)
-    self._handle_load_change(phase_before, grasp_before)
+    self._handle_load_change(phase_before, grasp_before, tip_forces)
 
     if self.planner.phase == 'landed':
       self._rotor_forces_n = np.zeros(4)
@@ -158,25 +160,33 @@ class ScriptedAgent:
     threshold = self.planner.grasp.parameters.contact_threshold_n
     return bool(np.max(tip_forces) <= threshold)
 
-  def _handle_load_change(self, phase_before, grasp_before):
+  def _handle_load_change(self, phase_before, grasp_before, tip_forces):
     """Keeps the altitude loop from leaping when the payload is let go.
 
     While the payload hangs from the members the altitude integrator holds
-    its weight. When the members open, that share is dropped at once, back
-    to what it held before the grasp; the jump in the integrator, times the
-    mass, is the agent's estimate of the payload's weight.
+    its weight; the jump in the integrator since the grasp, times the mass,
+    is the agent's estimate of the payload's weight, taken as the release
+    begins. Once the opening members no longer touch it, that share of
+    thrust is dropped at once, back to what it held before the grasp (not
+    while it still hangs from them: the vehicle would sink with it).
     """
     grasp_now = self.planner.grasp.status
     if self.planner.phase == 'grasp' and phase_before != 'grasp':
       self._integral_before_grasp = self.controller.altitude_integral
-    if grasp_before == 'holding' and grasp_now == 'open' and (
-        self._integral_before_grasp is not None):
-      carried = self.controller.altitude_integral - self._integral_before_grasp
-      self.payload_mass_estimate_kg = float(
-          carried * self.controller.gains.ki_z * self._calibration.mass_kg
-          / GRAVITY_M_S2)
+    if self._integral_before_grasp is None or grasp_now != 'open':
+      return
+    if grasp_before == 'holding' and phase_before == 'release':
+      self.payload_mass_estimate_kg = self._carried_mass_kg()
+    contact_n = self.planner.grasp.parameters.contact_threshold_n
+    if np.all(tip_forces <= contact_n):
       self.controller.altitude_integral = self._integral_before_grasp
       self._integral_before_grasp = None
+
+  def _carried_mass_kg(self):
+    """The payload's mass, from the weight the altitude integrator took on."""
+    carried = self.controller.altitude_integral - self._integral_before_grasp
+    return float(carried * self.controller.gains.ki_z
+                 * self._calibration.mass_kg / GRAVITY_M_S2)
 
   def _look(self, obs, position, quaternion, pose_sigma_m):
     """What new camera frames show that the planner wants to know.

@@ -131,9 +131,12 @@ def random_layout(shape):
       corridor_length_m=u(0.4, 0.8),
       corridor_x_m=u(3.0, 3.3),
       corridor_centre_y_m=u(-0.4, 0.4),
-      pickup_x_m=u(X_O_M - 0.25, X_O_M + 0.2),
+      # Up to 0.45 m from the barrier: the vehicle closes its members part
+      # way near it (the registry checks the gap it needs, about 0.40 m for
+      # the longest payload here).
+      pickup_x_m=u(X_O_M - 0.25, X_O_M + 0.55),
       pickup_y_m=u(-0.25, 0.25),
-      drop_x_m=u(X_G_M - 0.1, X_G_M + 0.3),
+      drop_x_m=u(X_G_M - 0.45, X_G_M + 0.3),
       drop_y_m=u(-0.3, 0.3),
       payload_size_m=u(0.15, 0.24),
       payload_length_m=u(0.24, 0.36),

@@ -87,6 +87,27 @@ class VehicleCalibration:
     return float(np.interp(theta_rad, self.closing_theta_rad,
                            self.closing_knee_radius_m))
 
+  def reach_at(self, theta_rad):
+    """How far the vehicle reaches from its axis at a morph command (m).
+
+    The farthest of the tips' rims, the knees and the rotor discs (their
+    frame's corners, not its sides).
+    """
+    centres = [np.hypot(x, y) for x, y, _ in self.rotor_positions_m]
+    rotor_reach = max(centres) + self.frame_half_width_m - max(
+        abs(x) for x, _, _ in self.rotor_positions_m)
+    return max(self.tip_radius_at(theta_rad) + self.tip_radius_m,
+               self.knee_radius_at(theta_rad), rotor_reach)
+
+  def theta_for_reach(self, reach_m):
+    """The least-closed command whose reach is at most `reach_m`, or None.
+
+    0 when the open members fit; None when not even closed they do.
+    """
+    thetas = np.linspace(0.0, self.theta_max_rad, 181)
+    fits = [theta for theta in thetas if self.reach_at(theta) <= reach_m]
+    return float(fits[0]) if fits else None
+
   def theta_for_tip_radius(self, radius_m):
     """The command whose free-air tip radius is `radius_m` (monotone curve)."""
     radii = np.asarray(self.closing_tip_radius_m)

@@ -5,6 +5,7 @@ raises a ValueError that names it and its allowed range.
 """
 
 import dataclasses
+import functools
 import numbers
 
 import numpy as np
@@ -68,11 +69,40 @@ OVERRIDES = {
     'payload_yaw': (('payload_yaw_rad',),
                     (_Range(-np.pi / 2, np.pi / 2, unit=' rad'),)),
 }
-# The pickup spot and the drop zone's centre lie at least this far from the
-# barrier: the vehicle must hover over each with its members open (they
-# reach OPEN_CAGE_SPAN_M / 2 plus a tip from the axis), with room to spare.
-MIN_GAP_TO_BARRIER_M = round(
-    OPEN_CAGE_SPAN_M / 2 + 2 * quadcopter.TIP_RADIUS_M + 0.1, 2)
+# Near the barrier the vehicle hovers over the pickup and the zone with its
+# members closed part way, just around the payload: its tips this far
+# outside the payload's longest side (a grasp's envelope margin), and all of
+# it this far from the barrier (its position error and the smallest
+# scouting circle, 0.1 m and 0.05 m).
+GRASP_ENVELOPE_MARGIN_M = 0.03
+BARRIER_CLEARANCE_M = 0.15
+
+
+@functools.lru_cache(maxsize=1)
+def _vehicle_calibration():
+  return quadcopter.MorphingQuadcopter().calibration()
+
+
+def min_gap_to_barrier_m(payload_extent_m):
+  """How far the pickup and the zone's centre must lie from the barrier (m).
+
+  The vehicle's reach with its members closed just around a payload whose
+  longest side is `payload_extent_m` (from its data sheet's closing curve),
+  plus the clearance.
+  """
+  calibration = _vehicle_calibration()
+  theta = calibration.theta_for_tip_radius(
+      payload_extent_m / 2 + GRASP_ENVELOPE_MARGIN_M + calibration.tip_radius_m)
+  return calibration.reach_at(theta) + BARRIER_CLEARANCE_M
+
+
+def payload_extent_bound_m(layout):
+  """The longest side any payload of the layout can have (m)."""
+  size_hi = value_bounds(layout.payload_size_m)[1]
+  shape = layout.payload_shape
+  if shape == 'cylinder' or callable(shape):  # A drawn shape may be one.
+    return max(size_hi, value_bounds(layout.payload_length_m)[1])
+  return size_hi
 
 
 def parse_overrides(items):
@@ -140,16 +170,16 @@ def _check_consistent(layout):
   entrance_lo, entrance_hi = value_bounds(layout.corridor_x_m)
   exit_hi = entrance_hi + value_bounds(layout.corridor_length_m)[1]
   drop_lo = value_bounds(layout.drop_x_m)[0]
-  if pickup_hi + MIN_GAP_TO_BARRIER_M > entrance_lo:
+  gap = min_gap_to_barrier_m(payload_extent_bound_m(layout))
+  if pickup_hi + gap > entrance_lo:
     raise ValueError(
         f'the pickup spot (x up to {pickup_hi:.2f} m) must '
-        f'lie at least {MIN_GAP_TO_BARRIER_M} m before the corridor entrance '
+        f'lie at least {gap:.3f} m before the corridor entrance '
         f'(x from {entrance_lo:.2f} m)')
-  if exit_hi + MIN_GAP_TO_BARRIER_M > drop_lo:
+  if exit_hi + gap > drop_lo:
     raise ValueError(
         f'the drop zone (x from {drop_lo:.2f} m) must lie at least '
-        f'{MIN_GAP_TO_BARRIER_M} m after the corridor exit (x up to '
-        f'{exit_hi:.2f} m)')
+        f'{gap:.3f} m after the corridor exit (x up to {exit_hi:.2f} m)')
 
 
 def _paper_layout(shape):

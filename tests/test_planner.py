@@ -4,6 +4,8 @@ The planner is driven with made-up perception and tip forces, as a test
 bench would, so these tests need no simulator.
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -16,8 +18,8 @@ from entities.quadcopter import MorphingQuadcopter
 DT_S = 0.02
 BRIEF = planner_lib.MissionBrief(pickup_xy_m=(2.0, 0.0), drop_xy_m=(5.0, 0.0))
 PAPER_ORDER = ('takeoff', 'approach', 'scouting', 'alignment', 'descent',
-               'grasp', 'lift', 'transport', 'passage', 'release', 'exit',
-               'done')
+               'grasp', 'lift', 'transport', 'passage', 'release', 'settle',
+               'exit', 'done')
 
 
 @pytest.fixture(scope='module')
@@ -32,40 +34,58 @@ def _payload(width_m=0.2, xy=(2.05, -0.04)):
 
 
 def _fly(calibration, payload, passage, grip_force_n=4.0, duration_s=60.0,
-         brief=BRIEF, marker=None):
+         brief=BRIEF, marker=None, settled=None, seen_in=None, slips_in=None,
+         carried_mass_kg=None):
   """Steps the planner; returns the phases entered and the references.
 
   `payload`, `passage` and `marker` are what each camera frame shows: an
-  estimate, None, or a function of the frame's count giving either.
+  estimate, None, or a function of the frame's count giving either. The
+  down camera sees `payload` in the phases `seen_in` (default: all), and
+  after the release `settled` (default: the payload at rest in the zone's
+  centre). The tips touch the payload a second into each grasp and while it
+  is held, except in the phase `slips_in`, where they read zero.
+  `carried_mass_kg`, if given, is what the thrust says is carried.
   """
+  if settled is None:
+    settled = dataclasses.replace(payload if not callable(payload)
+                                  else payload(0),
+                                  position_xy_m=np.array(brief.drop_xy_m))
   planner = planner_lib.MissionPlanner(calibration)
   planner.start(0.0, np.array([0.0, 0.0, 0.565]), brief)
   phases, references, commands = [planner.phase], [], []
-  grasp_started_s = None
+  entered_s = {planner.phase: 0.0}
+  deadlines = []  # (time, deadline, phase) whenever a new wait began.
   for step in range(int(duration_s / DT_S)):
     t = step * DT_S
     camera_frame = step % 10 == 0  # Cameras refresh at 5 Hz.
-    if planner.phase == 'grasp' and grasp_started_s is None:
-      grasp_started_s = t
-    # The tips touch the payload a second into the grasp, while it is held.
-    touching = (grasp_started_s is not None
-                and t - grasp_started_s > 1.0
-                and planner.grasp.status != 'open')
+    touching = (planner.grasp.status in ('closing', 'holding')
+                and 'grasp' in entered_s and t - entered_s['grasp'] > 1.0
+                and planner.phase != slips_in)
     forces = np.full(4, grip_force_n if touching else 0.0)
     seen = lambda thing, wanted: (
         (thing(step // 10) if callable(thing) else thing)
         if camera_frame and wanted else None)
     down = planner.wants_down_camera()
     releasing = planner.phase == 'release'
+    on_floor = settled if 'settle' in entered_s else payload
+    if seen_in is not None and planner.phase not in seen_in:
+      on_floor = None
+    if carried_mass_kg is not None and planner.grasp.status == 'holding':
+      planner.observe_load(carried_mass_kg)
     commands.append(planner.step(
-        t, seen(payload, down and not releasing),
+        t, seen(on_floor, down and not releasing),
         seen(passage, planner.wants_front_camera()), forces,
         seen(marker, down and releasing)))
     references.append(planner.reference(t))
     if planner.phase != phases[-1]:
       phases.append(planner.phase)
+      entered_s[planner.phase] = t
+    if not deadlines or deadlines[-1][1] != planner.deadline_s:
+      deadlines.append((t, planner.deadline_s, planner.phase))
     if planner.done:
       break
+  planner.entered_s = entered_s  # When each phase was last entered.
+  planner.deadlines = deadlines
   return planner, phases, references, np.array(commands)
 
 
@@ -250,3 +270,109 @@ def test_the_payload_is_looked_for_where_it_was_last_seen(calibration):
       calibration, _payload(xy=(2.05, -0.04)),
       PassageEstimate(width_m=0.6, centre_y_m=0.0, entrance_x_m=3.2))
   np.testing.assert_allclose(planner.payload_search_xy_m, (2.05, -0.04))
+
+
+PASSAGE = PassageEstimate(width_m=0.6, centre_y_m=0.0, entrance_x_m=3.2)
+
+
+def _assert_safe_refusal(planner, phases, reason):
+  assert planner.abort_reason == reason
+  assert phases[-2:] == ['landing', 'landed']
+
+
+def test_a_grip_that_slips_at_lift_off_is_set_down_and_retried(calibration):
+  planner, phases, references, _ = _fly(calibration, _payload(), PASSAGE,
+                                        slips_in='lift')
+  _assert_safe_refusal(planner, phases, 'payload_slipped')
+  assert phases.count('lift') == planner.parameters.max_grasp_attempts
+  assert planner.grasp_attempts == planner.parameters.max_grasp_attempts
+  # Never carried up: from the first grasp on, no higher than the
+  # alignment height (re-aligning, then leaving to land).
+  assert 'transport' not in phases
+  first_grasp = int(planner.entered_s['grasp'] / DT_S)
+  heights = np.array([r.position[2] for r in references])
+  assert heights[:first_grasp].max() > 1.4  # The flight before it.
+  assert heights[first_grasp:].max() <= (
+      planner.parameters.alignment_height_m + 1e-6)
+
+
+def test_tips_without_load_on_the_thrust_are_not_a_grasp(calibration):
+  planner, phases, _, _ = _fly(calibration, _payload(), PASSAGE,
+                               carried_mass_kg=0.0)
+  _assert_safe_refusal(planner, phases, 'payload_slipped')
+  assert 'transport' not in phases
+  planner, phases, _, _ = _fly(calibration, _payload(), PASSAGE,
+                               carried_mass_kg=0.4)
+  assert tuple(phases) == PAPER_ORDER
+
+
+@pytest.mark.parametrize('starved, reason, kwargs', [
+    ('alignment', 'payload_not_localized', dict(seen_in={'scouting'})),
+    ('transport', 'passage_not_seen', dict(passage=None)),
+    ('settle', 'payload_not_at_rest_in_zone',
+     dict(seen_in={'scouting', 'alignment'})),
+])
+def test_a_phase_starved_of_what_it_waits_for_refuses_in_time(
+    calibration, starved, reason, kwargs):
+  """Alignment and transport look again first (a bounded number of times);
+  every wait, theirs and the backstop's, has its limit."""
+  kwargs.setdefault('passage', PASSAGE)
+  planner, phases, _, _ = _fly(calibration, _payload(), duration_s=150.0,
+                               **kwargs)
+  _assert_safe_refusal(planner, phases, reason)
+  assert phases[-3] == starved
+  p = planner.parameters
+  for set_s, deadline_s, phase in planner.deadlines:
+    if phase in ('scouting', 'landing', 'landed'):
+      continue  # Bounded by its turns; a landing waits for nothing.
+    limit_s = getattr(p, f'{phase}_wait_limit_s', p.phase_wait_limit_s)
+    motion_s = 8.0  # The longest motion: through the passage, carrying.
+    assert deadline_s - set_s <= limit_s + motion_s, phase
+  # The refusal came within the starved phase's last wait.
+  last_wait = [d for _, d, phase in planner.deadlines if phase == starved][-1]
+  assert planner.abort_time_s <= last_wait + DT_S
+
+
+def test_a_payload_seen_outside_the_zone_is_placed_again(calibration):
+  outside = _payload(xy=(BRIEF.drop_xy_m[0] + 0.5, 0.1))
+  planner, phases, _, _ = _fly(calibration, _payload(), PASSAGE,
+                               settled=outside, duration_s=90.0)
+  p = planner.parameters
+  _assert_safe_refusal(planner, phases, 'payload_outside_zone')
+  assert phases.count('release') == p.max_placements == planner.placements
+  # Picked up beside the zone and put back, not carried through again.
+  assert phases.count('passage') == 1
+  second = phases.index('settle') + 1
+  assert phases[second:second + 5] == ['alignment', 'descent', 'grasp',
+                                       'lift', 'release']
+
+
+@pytest.mark.parametrize('nearer_m', [0.0, 0.3])
+def test_members_close_part_way_near_the_barrier(calibration, nearer_m):
+  """At the registry's minimum gap they close just enough to keep clear,
+  also where the payload lies nearer the barrier than the brief said."""
+  payload_x = BRIEF.pickup_xy_m[0] + nearer_m
+  entrance_x = payload_x + 0.40
+  passage = PassageEstimate(width_m=0.7, centre_y_m=0.0,
+                            entrance_x_m=entrance_x)
+  planner, phases, references, commands = _fly(
+      calibration, _payload(xy=(payload_x, 0.0)), passage)
+  assert tuple(phases) == PAPER_ORDER
+  positions = np.array([r.position for r in references])
+  grasp_step = int(planner.entered_s['grasp'] / DT_S)
+  reach_x = positions[:grasp_step, 0] + [calibration.reach_at(c)
+                                         for c in commands[:grasp_step]]
+  clearance = planner.parameters.barrier_clearance_m
+  # Within 1 mm: the members close over the release time while the
+  # vehicle starts toward the circle.
+  assert reach_x.max() <= entrance_x - clearance + 1e-3
+  scouting = int(planner.entered_s['scouting'] / DT_S)
+  assert commands[scouting] > 0.0
+
+
+def test_refuses_a_payload_too_close_to_the_barrier(calibration):
+  passage = PassageEstimate(width_m=0.7, centre_y_m=0.0,
+                            entrance_x_m=BRIEF.pickup_xy_m[0] + 0.3)
+  planner, phases, _, _ = _fly(calibration, _payload(xy=(2.0, 0.0)), passage)
+  _assert_safe_refusal(planner, phases, 'payload_too_close_to_barrier')
+  assert 'descent' not in phases

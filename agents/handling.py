@@ -1,0 +1,294 @@
+"""The planner's payload handling: grasp, lift, release, settle, refusal.
+
+A mixin of `planner.MissionPlanner` (it shares the planner's state and
+helpers), kept apart so that the flight phases and the handling of the
+payload each read on their own.
+
+The release looks for the drop zone's marker first when the brief gives the
+zone only roughly (from beside it, from either side in turn, else the
+brief's centre).
+
+The grasp holds or the planner knows it failed: the lift starts with a
+trial lift of 2 cm, held while the tip forces and the thrust confirm the
+load; a grip that slips, then or on the way up, is set down and tried again,
+a bounded number of times, then refused. The release is low and slow, and the down camera must see the
+payload at rest inside the zone before the exit; one that rolled out is
+picked up and placed again (bounded). A refusal sets a held payload down,
+rises clear of it, and lands on the open members away from it.
+
+Near the barrier the members never open fully: the open fraction of the
+grasp keeps their reach (from the vehicle's closing curve) clear of it.
+"""
+
+import numpy as np
+
+from agents import grasp as grasp_lib
+from agents import trajectory
+
+
+class PayloadHandling:
+  """The handling phases of the mission planner."""
+
+  def observe_load(self, carried_mass_kg):
+    """What the thrust says is carried beyond the bare vehicle (kg)."""
+    self._carried_mass_kg = float(carried_mass_kg)
+
+  def _step_grasp(self, time_s, tip_forces_n):
+    del tip_forces_n
+    if self.grasp.status == 'holding':
+      self.grasp_record = self.grasp.last_check
+      goal = self._end_state().position.copy()
+      goal[2] += self._p.trial_lift_m
+      self._enter('lift', time_s,
+                  self._vertical(self._end_state(), goal, time_s, slow=True))
+    elif self.grasp.status == 'failed':
+      self.grasp.release(time_s)
+      if self.grasp_attempts >= self._p.max_grasp_attempts:
+        self._abort(time_s, 'grasp_force_check_failed')
+        return
+      # Re-align from above with fresh detections, then try again.
+      self._align(time_s, self.payload, self._end_state())
+
+  def _step_lift(self, time_s, tip_forces_n):
+    """Trial lift and carry check (0), up (1); or set down (2), open (3).
+
+    Tips that slide on a payload too heavy or slippery to hold keep touching
+    it through the trial lift; they slide off its top on the way up, the
+    payload still on the floor, and it is set down and tried again too.
+    """
+    del tip_forces_n
+    if self._stage in (0, 1) and self.grasp.status == 'slipped':
+      self._set_down(time_s)
+    elif self._stage == 0 and self._finished(time_s,
+                                             settle_s=self._p.carry_check_s):
+      if not self._load_confirmed():
+        self._set_down(time_s)
+        return
+      if self._placing_again:  # Beside the zone: carried low, over it.
+        over = self._end_state().position.copy()
+        over[:2] = self.drop_target_xy_m
+        self._enter('release', time_s, self._move(self._end_state(), over,
+                                                  time_s, carrying=True))
+        return
+      goal = self._end_state().position.copy()
+      goal[2] = self._p.flight_height_m
+      self._next_stage(self._vertical(self._end_state(), goal, time_s))
+    elif self._stage == 1 and self._finished(time_s, settle_s=0.3):
+      self._leave_pickup(time_s)
+    elif self._stage == 2 and self._finished(time_s, settle_s=0.3):
+      self.grasp.release(time_s)
+      self._next_stage(trajectory.Hold(self._end_state(), time_s))
+    elif self._stage == 3 and self._finished(time_s,
+                                             settle_s=self._p.release_open_s):
+      self._align(time_s, self.payload, self._end_state())
+
+  def _load_confirmed(self):
+    """The tips hold, and the thrust carries more than the bare vehicle."""
+    held = self.grasp.status == 'holding'
+    if self._carried_mass_kg is None:  # No thrust reading: the tips alone.
+      return held
+    return held and self._carried_mass_kg >= self._p.min_carried_mass_kg
+
+  def _set_down(self, time_s):
+    """Back down to the grasp height, then open and try again (bounded)."""
+    if self.grasp_attempts >= self._p.max_grasp_attempts:
+      self._abort(time_s, 'payload_slipped')
+      return
+    start = self._segment.sample(time_s)
+    down = start.position.copy()
+    down[2] = self._grasp_height_m()
+    self._next_stage(self._vertical(start, down, time_s))
+    self._stage = 2
+
+  def _look_for_marker(self, time_s):
+    """From beside the zone: the carried payload hides the floor below."""
+    side = 1.0 if self._marker_looks % 2 == 0 else -1.0
+    look = np.array([self._brief.drop_xy_m[0],
+                     self._brief.drop_xy_m[1]
+                     + side * self._p.marker_look_offset_m,
+                     self._p.flight_height_m])
+    self.beliefs.marker_track.reset()
+    self._looking_for_marker = True
+    self._look_started_s = None
+    self._enter('release', time_s,
+                self._move(self._end_state(), look, time_s, carrying=True))
+
+  def _release_over(self, time_s, target_xy_m, source):
+    self.drop_target_xy_m = np.asarray(target_xy_m, float)
+    self.drop_source = source
+    self._looking_for_marker = False
+    over = np.array([*self.drop_target_xy_m, self._p.flight_height_m])
+    self._enter('release', time_s,
+                self._move(self._end_state(), over, time_s, carrying=True))
+
+  def _step_marker_look(self, time_s):
+    p = self._p
+    if not self._finished(time_s, settle_s=0.3):
+      return
+    if self._look_started_s is None:
+      # Frames from the way here count too: each is placed with the pose
+      # it was taken from.
+      self._look_started_s = time_s
+    marker_xy = self.beliefs.known_marker_xy_m()
+    if marker_xy is not None:
+      self._release_over(time_s, marker_xy, 'marker')
+    elif time_s - self._look_started_s > p.marker_max_wait_s:
+      self._marker_looks += 1
+      if self._marker_looks < 2:
+        self._look_for_marker(time_s)  # From the other side.
+      else:
+        # Not seen from either side: the brief's centre is the best known.
+        self._release_over(time_s, self._brief.drop_xy_m, 'brief')
+
+  def _step_release(self, time_s, tip_forces_n):
+    """Over the zone, down until the payload nearly touches, then open.
+
+    Low (the payload a clearance above the floor) and slow: the vehicle at
+    rest before the members open, over `release_time_s` of the grasp.
+    """
+    del tip_forces_n
+    if self._stage < 2 and self.grasp.status == 'slipped':
+      self._abort(time_s, 'payload_lost')
+    elif self._looking_for_marker:
+      self._step_marker_look(time_s)
+    elif self._stage == 0 and self._finished(time_s, settle_s=0.3):
+      down = np.array([*self.drop_target_xy_m, self._grasp_height_m()
+                       + self._p.release_clearance_m])
+      self._next_stage(self._vertical(self._end_state(), down, time_s))
+    elif self._stage == 1 and self._finished(time_s, settle_s=0.4):
+      self.grasp.release(time_s)
+      self.placements += 1
+      self._next_stage(trajectory.Hold(self._end_state(), time_s))
+    elif self._stage == 2 and self._finished(time_s,
+                                             settle_s=self._p.release_open_s):
+      up = self._end_state().position.copy()
+      up[2] = self._p.alignment_height_m
+      self.beliefs.payload_track.reset()
+      self._look_started_s = None
+      self._settle_looks = 0
+      self._enter('settle', time_s,
+                  self._vertical(self._end_state(), up, time_s))
+
+  def _step_settle(self, time_s, tip_forces_n):
+    """From above, the payload must be seen at rest inside the zone.
+
+    The members, part way closed, hide four narrow sectors of the floor
+    below: not seen in time, it is looked for again turned by 45 degrees.
+    """
+    del tip_forces_n
+    if not self._finished(time_s):
+      return
+    if self._look_started_s is None:
+      self._look_started_s = time_s
+    # Frames that agree within their sigmas: it lies still.
+    resting = self.beliefs.known_payload()
+    if resting is None:
+      if time_s - self._look_started_s > self._p.settle_look_s:
+        self._settle_looks += 1
+        if self._settle_looks >= 2:
+          self._abort(time_s, 'payload_not_at_rest_in_zone')
+          return
+        here = self._end_state()
+        self._look_started_s = None
+        self._enter('settle', time_s, self._move(
+            here, here.position, time_s, yaw_rad=here.yaw_rad + np.pi / 4))
+      return
+    offset_m = np.hypot(*(np.asarray(resting.position_xy_m)
+                          - self.drop_target_xy_m))
+    if offset_m <= self._p.drop_zone_radius_m - self._p.drop_zone_margin_m:
+      # Up and away in one move: from here the tips clear the payload.
+      away = self._end_state().position + np.array(
+          [self._p.exit_distance_m, 0.0, 0.0])
+      away[2] = self._p.flight_height_m
+      self._enter('exit', time_s, self._move(self._end_state(), away, time_s))
+    elif (self.placements >= self._p.max_placements
+          or offset_m > self._p.max_replace_distance_m):
+      self._abort(time_s, 'payload_outside_zone')
+    else:  # It rolled out: pick it up and place it again.
+      self._placing_again = True
+      self.payload = resting  # Followed from here on.
+      self._align(time_s, resting, self._end_state())
+
+  def _step_landing(self, time_s, tip_forces_n):
+    """Set a held payload down (0) and open (1); up (2), clear of the
+    payload (3), then slowly down onto the open members (4)."""
+    if self._stage == 0 and self._finished(time_s, settle_s=0.3):
+      self.grasp.release(time_s)
+      self._next_stage(trajectory.Hold(self._end_state(), time_s))
+    elif self._stage == 1 and self._finished(time_s,
+                                             settle_s=self._p.release_open_s):
+      self._rise_to_leave(time_s, self._end_state())
+    elif self._stage == 2 and self._finished(time_s):
+      self._next_stage(self._move(self._end_state(), self._landing_site(),
+                                  time_s))
+    elif self._stage == 3 and self._finished(time_s):
+      self.grasp.set_open_fraction(time_s, 0.0)  # Clear: legs out to land.
+      goal = self._end_state().position.copy()
+      goal[2] = self._calibration.standing_height_m - self._p.landed_height_margin_m
+      self._next_stage(self._vertical(self._end_state(), goal, time_s,
+                                      slow=True))
+    elif self._stage == 4:
+      weight_n = self._calibration.mass_kg * grasp_lib.GRAVITY_M_S2
+      if self._finished(time_s) or np.sum(tip_forces_n) > 0.8 * weight_n:
+        self._enter('landed', time_s, self._segment)
+
+  def _abort(self, time_s, reason):
+    """Gives up safely: sets a held payload down, moves clear of it, lands."""
+    self.abort_reason = reason
+    self.abort_time_s = time_s
+    start = self._segment.sample(time_s)
+    if self.grasp.status == 'holding':
+      down = start.position.copy()
+      down[2] = self._grasp_height_m() + self._p.release_clearance_m
+      self._enter('landing', time_s, self._vertical(start, down, time_s))
+      return
+    self.grasp.release(time_s)
+    self._enter('landing', time_s, None)
+    self._rise_to_leave(time_s, start)
+
+  def _rise_to_leave(self, time_s, start):
+    """Landing stage 2: up to the alignment height, clear of the payload."""
+    up = start.position.copy()
+    up[2] = max(up[2], self._p.alignment_height_m)
+    self._segment = self._vertical(start, up, time_s)
+    self._stage = 2
+
+  def _landing_site(self):
+    """Short of the pickup, or beyond the zone once through the passage."""
+    if self._through:
+      x, y = (self._brief.drop_xy_m if self.drop_target_xy_m is None
+              else self.drop_target_xy_m)
+      x += self._p.landing_offset_m
+    else:
+      x, y = self._brief.pickup_xy_m
+      x -= self._p.landing_offset_m
+    return np.array([x, y, self._p.alignment_height_m])
+
+  def _around_fraction(self, estimate):
+    """The open fraction whose tips clear a payload's longest side by the
+    grasp's envelope margin."""
+    return self.grasp.preshape_fraction(max(estimate.width_m,
+                                            estimate.length_m))
+
+  def _open_for_descent(self, time_s, estimate):
+    """Opens the members to go down around the payload: as far as the
+    barrier allows before the passage, just around the payload beyond it.
+    Returns False when the barrier leaves no room to go down around it."""
+    if self._through:
+      self.grasp.set_open_fraction(time_s, self._around_fraction(estimate))
+      return True
+    return (self._keep_clear_of_barrier(time_s, estimate.position_xy_m[0])
+            and self.grasp.open_fraction <= self._around_fraction(estimate))
+
+  def _keep_clear_of_barrier(self, time_s, x_m):
+    """Before the passage, closes the open members as far as a barrier near
+    x (m) asks: the least-closed fraction whose reach keeps clear of it, or
+    fully closed if none does. Returns whether one did."""
+    passage = None if self._through else self.beliefs.passage_guess()
+    if passage is None:
+      return True
+    theta = self._calibration.theta_for_reach(
+        passage.entrance_x_m - self._p.barrier_clearance_m - x_m)
+    self.grasp.set_open_fraction(
+        time_s, 1.0 if theta is None else theta / self._calibration.theta_max_rad)
+    return theta is not None
