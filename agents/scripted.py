@@ -151,9 +151,10 @@ class ScriptedAgent:
     """Whether what pushes the vehicle now is the air and its own load.
 
     A carried payload is part of the vehicle; the floor, or a payload being
-    grasped, lifted off the floor or set down, is not.
+    grasped, lifted off the floor or set down (released, or put back before
+    a landing), is not.
     """
-    if self.planner.phase in ('grasp', 'lift', 'release'):
+    if self.planner.phase in ('grasp', 'lift', 'release', 'landing'):
       return False
     if self.planner.grasp.status == 'holding':
       return True
