@@ -20,6 +20,8 @@ Near the barrier the members never open fully: the open fraction of the
 grasp keeps their reach (from the vehicle's closing curve) clear of it.
 """
 
+import dataclasses
+
 import numpy as np
 
 from agents import grasp as grasp_lib
@@ -179,9 +181,10 @@ class PayloadHandling:
     if not self._finished(time_s):
       return
     if self._look_started_s is None:
+      # Judged by frames from this hover only: still over their span.
       self._look_started_s = time_s
-    # Frames that agree within their sigmas: it lies still.
-    resting = self.beliefs.known_payload()
+      self.beliefs.payload_track.reset()
+    resting = self._resting_payload()
     if resting is None:
       if time_s - self._look_started_s > self._p.settle_look_s:
         self._settle_looks += 1
@@ -208,6 +211,19 @@ class PayloadHandling:
       self._placing_again = True
       self.payload = resting  # Followed from here on.
       self._align(time_s, resting, self._end_state())
+
+  def _resting_payload(self):
+    """The payload, if enough frames agree on where it lies (it lies still)
+    to within half the zone's margin; None otherwise."""
+    fused, agreeing = self.beliefs.payload_track.fused()
+    if fused is None or fused.frames < self._p.settle_detections:
+      return None
+    sigma_m = float(max(fused.sigma[:2]))
+    if sigma_m > self._p.drop_zone_margin_m / 2:
+      return None
+    return dataclasses.replace(agreeing[-1],
+                               position_xy_m=np.asarray(fused.value[:2]),
+                               position_sigma_m=sigma_m)
 
   def _step_landing(self, time_s, tip_forces_n):
     """Set a held payload down (0) and open (1); up (2), clear of the

@@ -137,8 +137,10 @@ class PlannerParameters:
   drop_zone_radius_m: float = 0.3
   drop_zone_margin_m: float = 0.05
   max_placements: int = 2
-  # Looking for it at rest after the release: this long per look, two looks.
-  settle_look_s: float = 2.5
+  # Looking for it at rest after the release: this many agreeing frames,
+  # at most this long per look, two looks.
+  settle_detections: int = 3
+  settle_look_s: float = 3.0
   # Farther than this from the zone it may lie near the barrier, which the
   # cameras do not see from here: it is not fetched.
   max_replace_distance_m: float = 1.0
