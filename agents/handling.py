@@ -31,6 +31,21 @@ from agents import trajectory
 class PayloadHandling:
   """The handling phases of the mission planner."""
 
+  @property
+  def payload_search_xy_m(self):
+    """Where the payload is looked for: the object nearest this is it.
+
+    The brief's nominal pickup until the payload has been seen well enough
+    to descend on; then where it was seen, so that a payload a failed grasp
+    (or the wind) moved stays the one followed, not a distractor nearer
+    the nominal spot. Released, it is looked for where it was set down.
+    """
+    if self.phase == 'settle' and self.drop_target_xy_m is not None:
+      return tuple(self.drop_target_xy_m)
+    if self.payload is not None:
+      return tuple(self.payload.position_xy_m)
+    return self._brief.pickup_xy_m
+
   def observe_load(self, carried_mass_kg):
     """What the thrust says is carried beyond the bare vehicle (kg)."""
     self._carried_mass_kg = float(carried_mass_kg)
