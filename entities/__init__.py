@@ -5,5 +5,7 @@ from entities import rendering as _rendering  # Must run before dm_control loads
 from entities.corridor import Corridor
 from entities.payloads import PAYLOAD_SHAPES, Payload
 from entities.quadcopter import MorphingQuadcopter
+from entities.vehicle_geometry import VehicleGeometry
 
-__all__ = ['Corridor', 'MorphingQuadcopter', 'PAYLOAD_SHAPES', 'Payload']
+__all__ = ['Corridor', 'MorphingQuadcopter', 'PAYLOAD_SHAPES', 'Payload',
+           'VehicleGeometry']

@@ -8,6 +8,9 @@ Because the tendon is shared, a member that touches the payload stops while
 the others keep closing: the cage adapts to the payload's shape, as an
 underactuated gripper does.
 
+Its dimensions, masses, joints and drives are a `VehicleGeometry`
+(`entities/vehicle_geometry.py`); the defaults are the paper's vehicle.
+
 Units: metres, kilograms, newtons, radians.
 """
 
@@ -17,59 +20,15 @@ import mujoco
 import numpy as np
 from dm_control import composer
 from dm_control import mjcf
+from dm_env import specs
 
 from entities import sensor_observables
 from entities.calibration import CameraCalibration
 from entities.calibration import VehicleCalibration
-
-# Paper, Table I: u_max, the maximum force of one rotor.
-U_MAX_N = 15.0
-# Paper, Table I: theta_max, the top of the morphing command range (1.7-2.0).
-THETA_MAX_RAD = 1.8
-
-HUB_HALF_SIZE_M = (0.09, 0.09, 0.03)
-HUB_MASS_KG = 1.05  # Battery, flight computer, spool motor.
-ROTOR_OFFSET_M = 0.12  # Rotor centres at (+-0.12, +-0.12) in the body frame.
-ROTOR_RADIUS_M = 0.07
-ROTOR_HEIGHT_M = 0.035
-ROTOR_MASS_KG = 0.07
-ARM_MASS_KG = 0.02
-# Yaw reaction torque per newton of thrust (m), as for a 7-inch propeller.
-YAW_TORQUE_PER_THRUST_M = 0.016
-# Rotor order and spin: front-left, back-left, back-right, front-right; the
-# diagonal pairs (0, 2) and (1, 3) spin the same way. +1 is counter-clockwise
-# seen from above, whose reaction torque on the frame is clockwise (-z).
-ROTOR_XY_SIGNS = ((1, 1), (-1, 1), (-1, -1), (1, -1))
-ROTOR_SPIN = (1, -1, 1, -1)
-
-# Members: azimuths 0 (front), 90 (left), 180 (back), 270 (right) degrees.
-MEMBER_AZIMUTHS_DEG = (0.0, 90.0, 180.0, 270.0)
-HIP_RADIUS_M = 0.09  # Hinge distance from the body axis.
-HIP_HEIGHT_M = -0.03  # Hinge height below the hub centre.
-PROXIMAL_LENGTH_M = 0.30
-DISTAL_LENGTH_M = 0.46
-# Open angles of the links from the downward vertical, outward positive.
-PROXIMAL_OPEN_ANGLE_RAD = np.deg2rad(50.0)
-DISTAL_OPEN_ANGLE_RAD = np.deg2rad(44.0)
-PROXIMAL_MASS_KG = 0.05
-PROXIMAL_RADIUS_M = 0.012
-DISTAL_MASS_KG = 0.035
-TIP_RADIUS_M = 0.018
-TIP_MASS_KG = 0.01
-TIP_FRICTION = 1.0
-HIP_RANGE_RAD = (0.0, 0.52)
-KNEE_RANGE_RAD = (0.0, 0.56)
-# Joint springs: preloaded against the open stop (springref below it) so the
-# members stay open against their own weight in flight.
-HIP_STIFFNESS_NM_PER_RAD = 1.0
-KNEE_STIFFNESS_NM_PER_RAD = 0.8
-SPRING_PRELOAD_RAD = 0.5
-JOINT_DAMPING_NMS_PER_RAD = 0.15
-# Fully closed (both stops) the tips stop about 5 cm from the axis without
-# touching each other. The tendon coordinate is the mean over members of
-# hip + knee angle, so the morph command theta_m is in radians of curl.
-MORPH_SERVO_KP = 100.0
-MORPH_SERVO_MAX_FORCE = 14.0
+from entities.vehicle_geometry import MEMBER_AZIMUTHS_DEG
+from entities.vehicle_geometry import ROTOR_SPIN
+from entities.vehicle_geometry import ROTOR_XY_SIGNS
+from entities.vehicle_geometry import VehicleGeometry
 
 CAMERA_WIDTH_PX = 128
 CAMERA_HEIGHT_PX = 96
@@ -80,8 +39,8 @@ FRONT_CAMERA_FOVY_DEG = 70.0
 # 10-80 degrees below the horizon) it sees that line from 1.0-1.6 m up and
 # 0.8-2.0 m before the barrier, with rows of wall above it.
 FRONT_CAMERA_PITCH_DOWN_DEG = 45.0
-DOWN_CAMERA_POS_M = (0.0, 0.0, -HUB_HALF_SIZE_M[2] - 0.005)
-FRONT_CAMERA_POS_M = (HUB_HALF_SIZE_M[0] + 0.005, 0.0, 0.0)
+
+
 def _pinhole(fovy_deg, width_px, height_px):
   fy = 0.5 * height_px / np.tan(np.deg2rad(fovy_deg) / 2)
   return dict(width_px=width_px, height_px=height_px, fx_px=fy, fy_px=fy,
@@ -134,7 +93,8 @@ def _composite_inertia(physics, root_body_id):
 
 @functools.lru_cache(maxsize=4)
 def _closing_curve(xml, body_name, tip_site_names, knee_body_names,
-                   actuator_name, samples=19, settle_steps=600):
+                   actuator_name, theta_max_rad, knee_link_radius_m,
+                   samples=19, settle_steps=600):
   """Steps the bare vehicle (hub fixed in space) through morph commands."""
   model = mujoco.MjModel.from_xml_string(xml)
   data = mujoco.MjData(model)
@@ -145,7 +105,7 @@ def _closing_curve(xml, body_name, tip_site_names, knee_body_names,
               for n in knee_body_names]
   actuator_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR,
                                   actuator_name)
-  thetas = np.linspace(0.0, THETA_MAX_RAD, samples)
+  thetas = np.linspace(0.0, theta_max_rad, samples)
   radii, depths, knees = [], [], []
   for theta in thetas:
     data.ctrl[actuator_id] = theta
@@ -156,7 +116,7 @@ def _closing_curve(xml, body_name, tip_site_names, knee_body_names,
     depths.append(float(-offsets[:, 2].mean()))
     knee_offsets = data.xpos[knee_ids] - data.xpos[body_id]
     knees.append(float(np.linalg.norm(knee_offsets[:, :2], axis=1).max()
-                       + PROXIMAL_RADIUS_M))
+                       + knee_link_radius_m))
   return (tuple(float(t) for t in thetas), tuple(radii), tuple(depths),
           tuple(knees))
 
@@ -169,11 +129,17 @@ def _is_descendant(model, body_id, ancestor_id):
   return False
 
 
-class MorphingQuadcopter(composer.Entity):
-  """A quadrotor whose four arm-legs are its landing gear and its gripper."""
+class MorphingQuadcopter(composer.Robot):
+  """A quadrotor whose four arm-legs are its landing gear and its gripper.
+
+  Its action is the five actuators' controls (`actuators`, `action_spec`):
+  four rotor thrusts (N, in `ROTOR_XY_SIGNS` order) and the morph command
+  theta_m (rad of curl, 0 open); a task hands it its part of the action with
+  `apply_action`.
+  """
 
   def _build(self, name='quadcopter', rotor_time_constant_s=0.0,
-             fluid_drag=False):
+             fluid_drag=False, geometry=None):
     """Builds the vehicle.
 
     Args:
@@ -185,7 +151,13 @@ class MorphingQuadcopter(composer.Entity):
       fluid_drag: every geom but the rotor discs feels MuJoCo's ellipsoid
         fluid model (it acts when the model's air density or viscosity is
         above 0).
+      geometry: its design, a `VehicleGeometry` (None: the paper's vehicle).
     """
+    geometry = VehicleGeometry() if geometry is None else geometry
+    if not isinstance(geometry, VehicleGeometry):
+      raise ValueError(f'geometry={geometry!r} must be a VehicleGeometry')
+    self._geometry = geometry
+    g = geometry
     if rotor_time_constant_s < 0:
       raise ValueError(f'rotor_time_constant_s={rotor_time_constant_s!r} '
                        'must be >= 0 s')
@@ -197,7 +169,7 @@ class MorphingQuadcopter(composer.Entity):
     root.default.geom.conaffinity = 1
     if fluid_drag:
       root.default.geom.fluidshape = 'ellipsoid'
-    root.default.joint.damping = JOINT_DAMPING_NMS_PER_RAD
+    root.default.joint.damping = g.joint_damping_nms_per_rad
     root.default.joint.armature = 0.002
     # Stiff joint stops (time constant of two 4 ms physics steps): the servo
     # pulls the members hard into them when fully closed.
@@ -208,24 +180,25 @@ class MorphingQuadcopter(composer.Entity):
     body = root.worldbody.add('body', name='body')
     self._body = body
     self._hub = body.add(
-        'geom', name='hub', type='box', size=HUB_HALF_SIZE_M,
-        mass=HUB_MASS_KG, rgba=(0.15, 0.15, 0.18, 1))
+        'geom', name='hub', type='box', size=g.hub_half_size_m,
+        mass=g.hub_mass_kg, rgba=(0.15, 0.15, 0.18, 1))
     self._thrust_sites = []
     for i, (sx, sy) in enumerate(ROTOR_XY_SIGNS):
-      xy = (sx * ROTOR_OFFSET_M, sy * ROTOR_OFFSET_M)
-      body.add('geom', name=f'arm_{i}', type='capsule', size=(0.008,),
-               fromto=(0, 0, 0.0, xy[0], xy[1], ROTOR_HEIGHT_M - 0.01),
-               mass=ARM_MASS_KG, rgba=(0.2, 0.2, 0.2, 1))
+      xy = (sx * g.rotor_offset_m, sy * g.rotor_offset_m)
+      body.add('geom', name=f'arm_{i}', type='capsule',
+               size=(g.rotor_arm_radius_m,),
+               fromto=(0, 0, 0.0, xy[0], xy[1], g.rotor_height_m - 0.01),
+               mass=g.rotor_arm_mass_kg, rgba=(0.2, 0.2, 0.2, 1))
       # No fluid drag on the rotor disc: air flows through a spinning
       # propeller, which is no solid plate; its drag is the task's rotor
       # drag model.
       body.add('geom', name=f'rotor_{i}', type='cylinder',
-               size=(ROTOR_RADIUS_M, 0.005),
-               pos=(xy[0], xy[1], ROTOR_HEIGHT_M), mass=ROTOR_MASS_KG,
+               size=(g.rotor_radius_m, 0.005),
+               pos=(xy[0], xy[1], g.rotor_height_m), mass=g.rotor_mass_kg,
                rgba=(0.6, 0.6, 0.65, 0.6),
                **({'fluidshape': 'none'} if fluid_drag else {}))
       self._thrust_sites.append(body.add(
-          'site', name=f'thrust_{i}', pos=(xy[0], xy[1], ROTOR_HEIGHT_M),
+          'site', name=f'thrust_{i}', pos=(xy[0], xy[1], g.rotor_height_m),
           size=(0.01,)))
     self._imu_site = body.add('site', name='imu', size=(0.01,))
 
@@ -248,15 +221,15 @@ class MorphingQuadcopter(composer.Entity):
     self._thrust_actuators = [
         root.actuator.add(
             'general' if lag else 'motor', name=f'thrust_{i}', site=site,
-            gear=(0, 0, 1, 0, 0, -ROTOR_SPIN[i] * YAW_TORQUE_PER_THRUST_M),
-            ctrllimited=True, ctrlrange=(0.0, U_MAX_N), **lag)
+            gear=(0, 0, 1, 0, 0, -ROTOR_SPIN[i] * g.yaw_torque_per_thrust_m),
+            ctrllimited=True, ctrlrange=(0.0, g.max_thrust_n), **lag)
         for i, site in enumerate(self._thrust_sites)]
     # Tension only: a tendon can pull, not push, so the servo's force is
     # one-sided and the springs alone open the members.
     self._morph_actuator = root.actuator.add(
-        'position', name='morph', tendon=tendon, kp=MORPH_SERVO_KP,
-        ctrllimited=True, ctrlrange=(0.0, THETA_MAX_RAD),
-        forcelimited=True, forcerange=(0.0, MORPH_SERVO_MAX_FORCE))
+        'position', name='morph', tendon=tendon, kp=g.morph_servo_kp,
+        ctrllimited=True, ctrlrange=(0.0, g.theta_max_rad),
+        forcelimited=True, forcerange=(0.0, g.morph_servo_max_force))
 
     sensor = root.sensor
     self._gyro = sensor.add('gyro', name='gyro', site=self._imu_site)
@@ -281,18 +254,18 @@ class MorphingQuadcopter(composer.Entity):
 
     down_calibration = CameraCalibration(
         **_pinhole(DOWN_CAMERA_FOVY_DEG, CAMERA_WIDTH_PX, CAMERA_HEIGHT_PX),
-        position_in_body_m=DOWN_CAMERA_POS_M,
+        position_in_body_m=g.down_camera_position_m,
         rotation_camera_to_body=DOWN_CAMERA_ROTATION)
     front_calibration = CameraCalibration(
         **_pinhole(FRONT_CAMERA_FOVY_DEG, CAMERA_WIDTH_PX, CAMERA_HEIGHT_PX),
-        position_in_body_m=FRONT_CAMERA_POS_M,
+        position_in_body_m=g.front_camera_position_m,
         rotation_camera_to_body=FRONT_CAMERA_ROTATION)
     self._down_camera = body.add(
-        'camera', name='down', pos=DOWN_CAMERA_POS_M,
+        'camera', name='down', pos=g.down_camera_position_m,
         quat=_mujoco_camera_quat(DOWN_CAMERA_ROTATION),
         fovy=DOWN_CAMERA_FOVY_DEG)
     self._front_camera = body.add(
-        'camera', name='front', pos=FRONT_CAMERA_POS_M,
+        'camera', name='front', pos=g.front_camera_position_m,
         quat=_mujoco_camera_quat(FRONT_CAMERA_ROTATION),
         fovy=FRONT_CAMERA_FOVY_DEG)
     # A chase camera for figures and videos, not for the agent.
@@ -305,8 +278,9 @@ class MorphingQuadcopter(composer.Entity):
 
   def _add_member(self, parent, index, azimuth_rad):
     """One two-link finger; its local x points outward, z up."""
-    hip_pos = (HIP_RADIUS_M * np.cos(azimuth_rad),
-               HIP_RADIUS_M * np.sin(azimuth_rad), HIP_HEIGHT_M)
+    g = self._geometry
+    hip_pos = (g.hip_radius_m * np.cos(azimuth_rad),
+               g.hip_radius_m * np.sin(azimuth_rad), g.hip_height_m)
     quat = (np.cos(azimuth_rad / 2), 0.0, 0.0, np.sin(azimuth_rad / 2))
     link_rgba = (0.95, 0.55, 0.1, 1)
     proximal = parent.add('body', name=f'proximal_{index}', pos=hip_pos,
@@ -317,36 +291,42 @@ class MorphingQuadcopter(composer.Entity):
     # Positive rotation about local +y swings the link inward and under.
     self._hips.append(proximal.add(
         'joint', name=f'hip_{index}', type='hinge', axis=(0, 1, 0),
-        range=HIP_RANGE_RAD, limited=True,
-        stiffness=HIP_STIFFNESS_NM_PER_RAD, springref=-SPRING_PRELOAD_RAD))
-    knee_pos = PROXIMAL_LENGTH_M * np.array(
-        [np.sin(PROXIMAL_OPEN_ANGLE_RAD), 0, -np.cos(PROXIMAL_OPEN_ANGLE_RAD)])
+        range=g.hip_range_rad, limited=True,
+        stiffness=g.hip_stiffness_nm_per_rad,
+        springref=-g.spring_preload_rad))
+    knee_pos = g.proximal_length_m * np.array(
+        [np.sin(g.proximal_open_angle_rad), 0,
+         -np.cos(g.proximal_open_angle_rad)])
     proximal.add('geom', name=f'proximal_{index}', type='capsule',
-                 size=(PROXIMAL_RADIUS_M,), fromto=(0, 0, 0, *knee_pos),
-                 mass=PROXIMAL_MASS_KG, rgba=link_rgba)
+                 size=(g.proximal_radius_m,), fromto=(0, 0, 0, *knee_pos),
+                 mass=g.proximal_mass_kg, rgba=link_rgba)
     distal = proximal.add('body', name=f'distal_{index}', pos=knee_pos)
     self._distal_bodies.append(distal)
     self._knees.append(distal.add(
         'joint', name=f'knee_{index}', type='hinge', axis=(0, 1, 0),
-        range=KNEE_RANGE_RAD, limited=True,
-        stiffness=KNEE_STIFFNESS_NM_PER_RAD, springref=-SPRING_PRELOAD_RAD))
-    tip_pos = DISTAL_LENGTH_M * np.array(
-        [np.sin(DISTAL_OPEN_ANGLE_RAD), 0, -np.cos(DISTAL_OPEN_ANGLE_RAD)])
-    distal.add('geom', name=f'distal_{index}', type='capsule', size=(0.01,),
-               fromto=(0, 0, 0, *(tip_pos * 0.95)), mass=DISTAL_MASS_KG,
+        range=g.knee_range_rad, limited=True,
+        stiffness=g.knee_stiffness_nm_per_rad,
+        springref=-g.spring_preload_rad))
+    tip_pos = g.distal_length_m * np.array(
+        [np.sin(g.distal_open_angle_rad), 0,
+         -np.cos(g.distal_open_angle_rad)])
+    distal.add('geom', name=f'distal_{index}', type='capsule',
+               size=(g.distal_radius_m,),
+               fromto=(0, 0, 0, *(tip_pos * 0.95)), mass=g.distal_mass_kg,
                rgba=link_rgba)
     distal.add('geom', name=f'tip_{index}', type='sphere',
-               size=(TIP_RADIUS_M,), pos=tip_pos, mass=TIP_MASS_KG,
-               friction=(TIP_FRICTION, 0.02, 0.001), rgba=(0.1, 0.1, 0.1, 1))
+               size=(g.tip_radius_m,), pos=tip_pos, mass=g.tip_mass_kg,
+               friction=(g.tip_friction, 0.02, 0.001),
+               rgba=(0.1, 0.1, 0.1, 1))
     self._tip_points.append(distal.add(
         'site', name=f'tip_point_{index}', pos=tip_pos, size=(0.005,)))
     # The force pad covers the tip and the inner face of the distal link's
     # lower half, where a closing member meets the payload or the floor.
     pad_centre = tip_pos * 0.8
-    pad_half_length = 0.2 * DISTAL_LENGTH_M + TIP_RADIUS_M
+    pad_half_length = 0.2 * g.distal_length_m + g.tip_radius_m
     self._tip_sites.append(distal.add(
         'site', name=f'tip_{index}', type='capsule',
-        size=(TIP_RADIUS_M + 0.004, pad_half_length),
+        size=(g.tip_radius_m + 0.004, pad_half_length),
         pos=pad_centre, zaxis=tip_pos))
 
   def _build_observables(self):
@@ -357,8 +337,27 @@ class MorphingQuadcopter(composer.Entity):
     return self._mjcf_root
 
   @property
+  def geometry(self):
+    """The design it was built to (`VehicleGeometry`)."""
+    return self._geometry
+
+  @property
   def actuators(self):
+    """The four rotor thrusts, then the morph servo: the action's order."""
     return tuple(self._thrust_actuators) + (self._morph_actuator,)
+
+  @property
+  def action_spec(self):
+    """Bounds of the action: four thrusts (N), then theta_m (rad)."""
+    minimum, maximum = zip(*[a.ctrlrange for a in self.actuators])
+    return specs.BoundedArray(
+        shape=(len(self.actuators),), dtype=float, minimum=minimum,
+        maximum=maximum, name='\t'.join(a.name for a in self.actuators))
+
+  def apply_action(self, physics, action, random_state):
+    """Sets the five actuators' controls to `action` (see `action_spec`)."""
+    del random_state  # The vehicle adds no noise of its own.
+    physics.bind(self.actuators).ctrl = action
 
   @property
   def thrust_actuators(self):
@@ -421,10 +420,12 @@ class MorphingQuadcopter(composer.Entity):
     return self._calibration
 
   def _measure_calibration(self):
+    g = self._geometry
     thetas, radii, depths, knees = _closing_curve(
         self._mjcf_root.to_xml_string(), self._body.name,
         tuple(s.name for s in self._tip_points),
-        tuple(b.name for b in self._distal_bodies), self._morph_actuator.name)
+        tuple(b.name for b in self._distal_bodies), self._morph_actuator.name,
+        g.theta_max_rad, g.proximal_radius_m)
     physics = mjcf.Physics.from_mjcf_model(self._mjcf_root)
     body_id = physics.model.name2id(self._body.full_identifier, 'body')
     mass = float(physics.model.body_subtreemass[body_id])
@@ -433,30 +434,28 @@ class MorphingQuadcopter(composer.Entity):
     return VehicleCalibration(
         mass_kg=mass,
         inertia_kgm2=tuple(float(v) for v in np.diag(inertia)),
-        rotor_positions_m=tuple(
-            (sx * ROTOR_OFFSET_M, sy * ROTOR_OFFSET_M, ROTOR_HEIGHT_M)
-            for sx, sy in ROTOR_XY_SIGNS),
+        rotor_positions_m=g.rotor_positions_m,
         rotor_spin=ROTOR_SPIN,
-        yaw_torque_per_thrust_m=YAW_TORQUE_PER_THRUST_M,
-        max_thrust_n=U_MAX_N,
-        theta_max_rad=THETA_MAX_RAD,
-        tip_friction=TIP_FRICTION,
-        hip_radius_m=HIP_RADIUS_M,
-        hip_height_m=HIP_HEIGHT_M,
-        proximal_length_m=PROXIMAL_LENGTH_M,
-        distal_length_m=DISTAL_LENGTH_M,
-        proximal_open_angle_rad=float(PROXIMAL_OPEN_ANGLE_RAD),
-        distal_open_angle_rad=float(DISTAL_OPEN_ANGLE_RAD),
-        tip_radius_m=TIP_RADIUS_M,
-        frame_half_width_m=ROTOR_OFFSET_M + ROTOR_RADIUS_M,
+        yaw_torque_per_thrust_m=g.yaw_torque_per_thrust_m,
+        max_thrust_n=g.max_thrust_n,
+        theta_max_rad=g.theta_max_rad,
+        tip_friction=g.tip_friction,
+        hip_radius_m=g.hip_radius_m,
+        hip_height_m=g.hip_height_m,
+        proximal_length_m=g.proximal_length_m,
+        distal_length_m=g.distal_length_m,
+        proximal_open_angle_rad=float(g.proximal_open_angle_rad),
+        distal_open_angle_rad=float(g.distal_open_angle_rad),
+        tip_radius_m=g.tip_radius_m,
+        frame_half_width_m=g.frame_half_width_m,
         down_camera=down,
         front_camera=front,
         closing_theta_rad=thetas,
         closing_tip_radius_m=radii,
         closing_tip_depth_m=depths,
         closing_knee_radius_m=knees,
-        morph_servo_kp=MORPH_SERVO_KP,
-        morph_servo_max_force=MORPH_SERVO_MAX_FORCE)
+        morph_servo_kp=g.morph_servo_kp,
+        morph_servo_max_force=g.morph_servo_max_force)
 
 
 class MorphingQuadcopterObservables(composer.Observables):

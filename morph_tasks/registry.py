@@ -14,22 +14,13 @@ from dm_control import composer
 from arenas.transport import PAPER_LAYOUT, random_layout, value_bounds
 from entities import quadcopter
 from entities.payloads import PAYLOAD_SHAPES
+from entities.vehicle_geometry import VehicleGeometry
 from morph_tasks import conditions as conditions_lib
 from morph_tasks import environment
 from morph_tasks.transport import Transport
 
 # Paper, Table II: the narrowest corridor passed, per payload.
 PAPER_CORRIDOR_WIDTH_M = {'box': 0.60, 'cylinder': 0.60, 'sphere': 0.69}
-
-# The rotor frame cannot fold: no corridor may be narrower than it.
-CLOSED_FRAME_WIDTH_M = 2 * (quadcopter.ROTOR_OFFSET_M
-                            + quadcopter.ROTOR_RADIUS_M)
-# Inner span of the open cage: the largest payload the members can surround.
-OPEN_CAGE_SPAN_M = 2 * (
-    quadcopter.HIP_RADIUS_M
-    + quadcopter.PROXIMAL_LENGTH_M * np.sin(quadcopter.PROXIMAL_OPEN_ANGLE_RAD)
-    + quadcopter.DISTAL_LENGTH_M * np.sin(quadcopter.DISTAL_OPEN_ANGLE_RAD)
-    - quadcopter.TIP_RADIUS_M)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -48,27 +39,6 @@ class _Range:
     return f'{bracket}{self.low:g}, {self.high:g}]{self.unit}'
 
 
-# Override name -> (layout fields, allowed range of each component).
-OVERRIDES = {
-    'payload_size': (('payload_size_m',),
-                     (_Range(0.05, round(OPEN_CAGE_SPAN_M, 3), unit=' m'),)),
-    'payload_length': (('payload_length_m',), (_Range(0.05, 0.8, unit=' m'),)),
-    'payload_mass': (('payload_mass_kg',),
-                     (_Range(0.0, 2.0, low_inclusive=False, unit=' kg'),)),
-    'payload_friction': (('payload_friction',), (_Range(0.05, 2.0),)),
-    'pickup_xy': (('pickup_x_m', 'pickup_y_m'),
-                  (_Range(1.0, 3.0, unit=' m'), _Range(-2.5, 2.5, unit=' m'))),
-    'drop_xy': (('drop_x_m', 'drop_y_m'),
-                (_Range(3.5, 7.0, unit=' m'), _Range(-2.5, 2.5, unit=' m'))),
-    'corridor_width': (('corridor_width_m',),
-                       (_Range(round(CLOSED_FRAME_WIDTH_M, 3), 2.5,
-                               low_inclusive=False, unit=' m'),)),
-    'corridor_length': (('corridor_length_m',), (_Range(0.1, 2.0, unit=' m'),)),
-    'corridor_x': (('corridor_x_m',), (_Range(2.5, 4.5, unit=' m'),)),
-    # Beyond SPEC's list: the payload's heading, for sweeps of alignment.
-    'payload_yaw': (('payload_yaw_rad',),
-                    (_Range(-np.pi / 2, np.pi / 2, unit=' rad'),)),
-}
 # Near the barrier the vehicle hovers over the pickup and the zone with its
 # members closed part way, just around the payload: its tips this far
 # outside the payload's longest side (a grasp's envelope margin), and all of
@@ -78,22 +48,80 @@ GRASP_ENVELOPE_MARGIN_M = 0.03
 BARRIER_CLEARANCE_M = 0.15
 
 
-@functools.lru_cache(maxsize=1)
-def _vehicle_calibration():
-  return quadcopter.MorphingQuadcopter().calibration()
+@functools.lru_cache(maxsize=4)
+def _calibration(geometry):
+  """The data sheet of a vehicle built to `geometry`, measured once."""
+  return quadcopter.MorphingQuadcopter(geometry=geometry).calibration()
+
+
+@dataclasses.dataclass(frozen=True)
+class VehicleLimits:
+  """What a vehicle built to `geometry` allows of a world."""
+  geometry: VehicleGeometry = dataclasses.field(
+      default_factory=VehicleGeometry)
+
+  @property
+  def closed_frame_width_m(self):
+    """The rotor frame cannot fold: no corridor may be narrower (m)."""
+    return self.geometry.closed_frame_width_m
+
+  @property
+  def open_cage_span_m(self):
+    """The largest payload the open members can surround (m)."""
+    return self.geometry.open_cage_span_m
+
+  def min_gap_to_barrier_m(self, payload_extent_m):
+    """How far the pickup and the zone's centre must lie from the barrier (m).
+
+    The vehicle's reach with its members closed just around a payload whose
+    longest side is `payload_extent_m` (from its data sheet's closing
+    curve), plus the clearance.
+    """
+    calibration = _calibration(self.geometry)
+    theta = calibration.theta_for_tip_radius(
+        payload_extent_m / 2 + GRASP_ENVELOPE_MARGIN_M
+        + calibration.tip_radius_m)
+    return calibration.reach_at(theta) + BARRIER_CLEARANCE_M
+
+  def override_ranges(self):
+    """Override name -> (layout fields, allowed range of each component)."""
+    return {
+        'payload_size': (('payload_size_m',),
+                         (_Range(0.05, round(self.open_cage_span_m, 3),
+                                 unit=' m'),)),
+        'payload_length': (('payload_length_m',),
+                           (_Range(0.05, 0.8, unit=' m'),)),
+        'payload_mass': (('payload_mass_kg',),
+                         (_Range(0.0, 2.0, low_inclusive=False, unit=' kg'),)),
+        'payload_friction': (('payload_friction',), (_Range(0.05, 2.0),)),
+        'pickup_xy': (('pickup_x_m', 'pickup_y_m'),
+                      (_Range(1.0, 3.0, unit=' m'),
+                       _Range(-2.5, 2.5, unit=' m'))),
+        'drop_xy': (('drop_x_m', 'drop_y_m'),
+                    (_Range(3.5, 7.0, unit=' m'),
+                     _Range(-2.5, 2.5, unit=' m'))),
+        'corridor_width': (('corridor_width_m',),
+                           (_Range(round(self.closed_frame_width_m, 3), 2.5,
+                                   low_inclusive=False, unit=' m'),)),
+        'corridor_length': (('corridor_length_m',),
+                            (_Range(0.1, 2.0, unit=' m'),)),
+        'corridor_x': (('corridor_x_m',), (_Range(2.5, 4.5, unit=' m'),)),
+        # Beyond SPEC's list: the payload's heading, for sweeps of alignment.
+        'payload_yaw': (('payload_yaw_rad',),
+                        (_Range(-np.pi / 2, np.pi / 2, unit=' rad'),)),
+    }
+
+
+# The registered tasks fly the paper's vehicle.
+LIMITS = VehicleLimits()
+CLOSED_FRAME_WIDTH_M = LIMITS.closed_frame_width_m
+OPEN_CAGE_SPAN_M = LIMITS.open_cage_span_m
+OVERRIDES = LIMITS.override_ranges()
 
 
 def min_gap_to_barrier_m(payload_extent_m):
-  """How far the pickup and the zone's centre must lie from the barrier (m).
-
-  The vehicle's reach with its members closed just around a payload whose
-  longest side is `payload_extent_m` (from its data sheet's closing curve),
-  plus the clearance.
-  """
-  calibration = _vehicle_calibration()
-  theta = calibration.theta_for_tip_radius(
-      payload_extent_m / 2 + GRASP_ENVELOPE_MARGIN_M + calibration.tip_radius_m)
-  return calibration.reach_at(theta) + BARRIER_CLEARANCE_M
+  """`VehicleLimits.min_gap_to_barrier_m` of the registered tasks' vehicle."""
+  return LIMITS.min_gap_to_barrier_m(payload_extent_m)
 
 
 def payload_extent_bound_m(layout):

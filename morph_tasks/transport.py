@@ -108,7 +108,7 @@ class Transport(composer.Task):
                        physics_timestep=physics_timestep_s)
     self._calibration = self._vehicle.calibration()
     self._disturbances = disturbances_lib.WorldDisturbances(
-        self._vehicle, rotor_radius_m=quadcopter.ROTOR_RADIUS_M,
+        self._vehicle, rotor_radius_m=self._vehicle.geometry.rotor_radius_m,
         control_timestep_s=control_timestep_s)
     self._calibration_error = calibration_error_lib.CalibrationError(
         self._vehicle, self._calibration)

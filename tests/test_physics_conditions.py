@@ -62,7 +62,7 @@ def test_rotor_spread_and_noise_scale_thrust_and_yaw_torque_together():
   gears = np.array(gears)
   thrust, yaw = gears[:, :, 2], gears[:, :, 5]
   nominal_yaw = -np.array(quadcopter.ROTOR_SPIN) * (
-      quadcopter.YAW_TORQUE_PER_THRUST_M)
+      task.vehicle.geometry.yaw_torque_per_thrust_m)
   np.testing.assert_allclose(yaw, thrust * nominal_yaw, rtol=1e-12)
   spread = task.drawn_conditions.rotor_thrust_spread_frac
   noise = task.drawn_conditions.rotor_thrust_noise_frac
@@ -160,7 +160,8 @@ def _vehicle_free_joint(env):
 
 
 def test_ground_effect_raises_thrust_near_the_floor():
-  gain = [disturbances.ground_effect_gain(z, quadcopter.ROTOR_RADIUS_M)
+  geometry = quadcopter.VehicleGeometry()
+  gain = [disturbances.ground_effect_gain(z, geometry.rotor_radius_m)
           for z in (0.035, 0.07, 0.14, 0.5, 2.0)]
   np.testing.assert_allclose(gain, [4 / 3, 1 / (1 - 1 / 16), 1 / (1 - 1 / 64),
                                     1 / (1 - (0.07 / 2.0) ** 2),
@@ -179,9 +180,9 @@ def test_ground_effect_raises_thrust_near_the_floor():
     task.before_step(physics, np.array([5.0] * 4 + [0.0]),
                      np.random.RandomState(0))
     lifts.append(physics.data.xfrc_applied[body, 2])
-  rotor_heights = np.array(heights_m) + quadcopter.ROTOR_HEIGHT_M
+  rotor_heights = np.array(heights_m) + geometry.rotor_height_m
   expected = [4 * 5.0 * (disturbances.ground_effect_gain(
-      z, quadcopter.ROTOR_RADIUS_M) - 1) for z in rotor_heights]
+      z, geometry.rotor_radius_m) - 1) for z in rotor_heights]
   np.testing.assert_allclose(lifts, expected, rtol=1e-9)
   assert lifts[0] > 0.3 and np.all(np.diff(lifts) < 0)
 
