@@ -3,6 +3,10 @@
 Each is one geom of a colour that stands out from the floor and the walls, so
 the downward camera can segment it. Nothing but contact and gravity acts on
 it: the task adds it with a free joint and never touches it again.
+
+Like dm_control's `props.Primitive`, it carries position, orientation and
+velocity sensors, whose observables (the ground truth) start disabled: the
+scripted agent finds the payload with its camera.
 """
 
 import math
@@ -64,8 +68,17 @@ class Payload(composer.Entity):
     self.set_parameters(shape=shape, size_m=size_m, length_m=length_m,
                         mass_kg=DEFAULT_MASS_KG[shape] if mass_kg is None
                         else mass_kg, friction=friction)
-    self._position = self._mjcf_root.sensor.add(
+    sensor = self._mjcf_root.sensor
+    self._position = sensor.add(
         'framepos', name='position', objtype='geom', objname=self._geom)
+    self._orientation = sensor.add(
+        'framequat', name='orientation', objtype='geom', objname=self._geom)
+    self._linear_velocity = sensor.add(
+        'framelinvel', name='linear_velocity', objtype='geom',
+        objname=self._geom)
+    self._angular_velocity = sensor.add(
+        'frameangvel', name='angular_velocity', objtype='geom',
+        objname=self._geom)
 
   def set_parameters(self, shape, size_m, mass_kg, friction, length_m=None):
     """Rewrites the geometry; call from `initialize_episode_mjcf`."""
@@ -100,18 +113,22 @@ class Payload(composer.Entity):
 
   @property
   def mjcf_model(self):
+    """The payload's MJCF model: one geom and its sensors."""
     return self._mjcf_root
 
   @property
   def geom(self):
+    """The payload's one geom."""
     return self._geom
 
   @property
   def shape(self):
+    """'box', 'cylinder' or 'sphere' (`PAYLOAD_SHAPES`)."""
     return self._shape
 
   @property
   def size_m(self):
+    """The box's edge, or the cylinder's or the sphere's diameter (m)."""
     return self._size_m
 
   @property
@@ -121,10 +138,12 @@ class Payload(composer.Entity):
 
   @property
   def mass_kg(self):
+    """The payload's mass (kg)."""
     return self._mass_kg
 
   @property
   def friction(self):
+    """Sliding friction of its contacts (its geom's, by priority)."""
     return self._friction
 
   @property
@@ -133,11 +152,28 @@ class Payload(composer.Entity):
     return self._size_m / 2
 
   @property
-  def position_sensor(self):
+  def position(self):
+    """Sensor of the geom's position in the world frame (m)."""
     return self._position
 
+  @property
+  def orientation(self):
+    """Sensor of the geom's orientation quaternion (a cylinder's z: axis)."""
+    return self._orientation
 
-class PayloadObservables(composer.Observables):
+  @property
+  def linear_velocity(self):
+    """Sensor of the geom's linear velocity in the world frame (m/s)."""
+    return self._linear_velocity
+
+  @property
+  def angular_velocity(self):
+    """Sensor of the geom's angular velocity in the world frame (rad/s)."""
+    return self._angular_velocity
+
+
+class PayloadObservables(composer.Observables,
+                         composer.FreePropObservableMixin):
   """Ground truth of the payload, for learning agents and logs.
 
   Disabled by default: the scripted agent finds the payload with its camera.
@@ -145,4 +181,16 @@ class PayloadObservables(composer.Observables):
 
   @composer.observable
   def position(self):
-    return observable.MJCFFeature('sensordata', self._entity.position_sensor)
+    return observable.MJCFFeature('sensordata', self._entity.position)
+
+  @composer.observable
+  def orientation(self):
+    return observable.MJCFFeature('sensordata', self._entity.orientation)
+
+  @composer.observable
+  def linear_velocity(self):
+    return observable.MJCFFeature('sensordata', self._entity.linear_velocity)
+
+  @composer.observable
+  def angular_velocity(self):
+    return observable.MJCFFeature('sensordata', self._entity.angular_velocity)
