@@ -186,12 +186,14 @@ def test_longer_members_reach_further_and_change_the_limits():
   assert longer_sheet.standing_height_m > default_sheet.standing_height_m
   assert longer_sheet.mass_kg == pytest.approx(default_sheet.mass_kg)
 
-  default_limits = registry.VehicleLimits.of(default)
-  longer_limits = registry.VehicleLimits.of(longer)
+  default_limits = registry.VehicleLimits(default)
+  longer_limits = registry.VehicleLimits(longer)
   assert default_limits == registry.LIMITS
   assert longer_limits.open_cage_span_m > default_limits.open_cage_span_m + 0.1
-  assert (longer_limits.min_gap_to_barrier_m
-          > default_limits.min_gap_to_barrier_m)
+  # Closed around the same payload, the longer members stand further out.
+  for extent_m in (0.2, 0.36):
+    assert (longer_limits.min_gap_to_barrier_m(extent_m)
+            > default_limits.min_gap_to_barrier_m(extent_m) + 0.01)
   assert (longer_limits.closed_frame_width_m
           == default_limits.closed_frame_width_m)
   size_range = longer_limits.override_ranges()['payload_size'][1][0]
@@ -200,7 +202,7 @@ def test_longer_members_reach_further_and_change_the_limits():
 
 def test_a_wider_frame_narrows_the_passages_it_may_be_given():
   wider = VehicleGeometry(rotor_offset_m=0.16)
-  limits = registry.VehicleLimits.of(wider)
+  limits = registry.VehicleLimits(wider)
   assert limits.closed_frame_width_m == pytest.approx(2 * (0.16 + 0.07))
   width_range = limits.override_ranges()['corridor_width'][1][0]
   assert width_range.low == pytest.approx(0.46)
