@@ -14,10 +14,10 @@ from dm_control import composer
 from dm_control.composer import variation
 from dm_control.composer.variation import distributions
 
+from arenas import pieces
+from arenas.pieces import BARRIER_HEIGHT_M
 from arenas.scenery import KeepClear
 from arenas.scenery import Scenery
-from entities.corridor import BARRIER_HEIGHT_M
-from entities.corridor import Corridor
 from entities.payloads import DEFAULT_MASS_KG
 from entities.payloads import PAYLOAD_SHAPES
 
@@ -29,12 +29,7 @@ ARENA_HALF_WIDTH_M = 3.0
 # The room is closed by a ceiling at the barrier's top, so nothing can pass
 # over the barrier.
 ARENA_WALL_HEIGHT_M = BARRIER_HEIGHT_M
-CEILING_THICKNESS_M = 0.1
-# MuJoCo draws geom groups 0-2 by default: the ceiling, in group 3, collides
-# but no camera draws it, so the overview and the sun's light see the hall.
-HIDDEN_GEOM_GROUP = 3
 DROP_ZONE_RADIUS_M = 0.3
-FLOOR_RGBA = (0.55, 0.55, 0.55, 1.0)
 DROP_ZONE_RGBA = (0.1, 0.7, 0.2, 1.0)
 # The drop zone as a marker to be seen: a white ring from this radius out to
 # the zone's edge around a black centre disc, the same in every scene.
@@ -47,7 +42,6 @@ DROP_MARKER_CENTRE_RGBA = (0.02, 0.02, 0.02, 1.0)
 DISTRACTOR_BARRIER_MARGIN_M = (0.7, 0.5)
 DISTRACTOR_DROP_MARGIN_M = 0.2
 DISTRACTOR_WALL_MARGIN_M = 0.1
-SIDE_WALL_RGBA = (0.75, 0.75, 0.72, 1.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -146,7 +140,14 @@ def random_layout(shape):
 
 
 class TransportArena(composer.Arena):
-  """A closed hall cut in two by a barrier with one corridor through it."""
+  """A closed hall cut in two by a barrier with one corridor through it.
+
+  Assembled from pieces (`arenas.pieces`): a floor, the room's walls and
+  ceiling, the drop zone, a one-slit barrier and the pickup pad. What a
+  task may rely on is what any transport arena promises: `floor_geoms`,
+  `barrier_walls`, `openings` (in the order they are to be passed),
+  `drop_zone`, `pickup_pad` and `nominal_pickup_xy_m`.
+  """
 
   def _build(self, layout=PAPER_LAYOUT, scene_variety=False,
              max_distractors=0, ring_marker=False, name='transport_arena'):
@@ -179,45 +180,20 @@ class TransportArena(composer.Arena):
                        pos=(2.5, 0, 6), dir=(0.2, 0.1, -1),
                        diffuse=(0.5, 0.5, 0.5), castshadow=True)
     x_lo, x_hi = ARENA_X_RANGE_M
-    half_length = (x_hi - x_lo) / 2
-    centre_x = (x_hi + x_lo) / 2
-    self._floor = root.worldbody.add(
-        'geom', name='floor', type='plane',
-        # A 1 m render grid: the floor is one flat colour, and a finer grid
-        # only multiplies the triangles every camera frame must draw.
-        size=(half_length, ARENA_HALF_WIDTH_M, 1.0), pos=(centre_x, 0, 0),
-        rgba=FLOOR_RGBA)
-    wall_half_height = ARENA_WALL_HEIGHT_M / 2
-    self._side_walls = []
-    for name_, pos, size in (
-        ('wall_north', (centre_x, ARENA_HALF_WIDTH_M + 0.05, wall_half_height),
-         (half_length, 0.05, wall_half_height)),
-        ('wall_south', (centre_x, -ARENA_HALF_WIDTH_M - 0.05, wall_half_height),
-         (half_length, 0.05, wall_half_height)),
-        ('wall_west', (x_lo - 0.05, 0, wall_half_height),
-         (0.05, ARENA_HALF_WIDTH_M, wall_half_height)),
-        ('wall_east', (x_hi + 0.05, 0, wall_half_height),
-         (0.05, ARENA_HALF_WIDTH_M, wall_half_height))):
-      self._side_walls.append(root.worldbody.add(
-          'geom', name=name_, type='box', pos=pos, size=size,
-          rgba=SIDE_WALL_RGBA))
-    self._ceiling = root.worldbody.add(
-        'geom', name='ceiling', type='box',
-        pos=(centre_x, 0, ARENA_WALL_HEIGHT_M + CEILING_THICKNESS_M / 2),
-        size=(half_length, ARENA_HALF_WIDTH_M, CEILING_THICKNESS_M / 2),
-        rgba=SIDE_WALL_RGBA, group=HIDDEN_GEOM_GROUP)
-    # A flat marking, not an obstacle: it has no collisions.
-    self._drop_zone = root.worldbody.add(
-        'geom', name='drop_zone', type='cylinder',
-        size=(DROP_ZONE_RADIUS_M, 0.001),
-        rgba=DROP_MARKER_RING_RGBA if ring_marker else DROP_ZONE_RGBA,
-        contype=0, conaffinity=0)
-    self._drop_zone_centre = None
+    self._floor = pieces.Floor(half_length_m=(x_hi - x_lo) / 2,
+                               half_width_m=ARENA_HALF_WIDTH_M,
+                               centre_x_m=(x_hi + x_lo) / 2)
+    self._room = pieces.Room(ARENA_X_RANGE_M, ARENA_HALF_WIDTH_M,
+                             ARENA_WALL_HEIGHT_M)
     if ring_marker:
-      self._drop_zone_centre = root.worldbody.add(
-          'geom', name='drop_zone_centre', type='cylinder',
-          size=(DROP_MARKER_INNER_RADIUS_M, 0.001),
-          rgba=DROP_MARKER_CENTRE_RGBA, contype=0, conaffinity=0)
+      self._drop_zone = pieces.DropZone(
+          DROP_ZONE_RADIUS_M, DROP_MARKER_RING_RGBA,
+          centre_radius_m=DROP_MARKER_INNER_RADIUS_M,
+          centre_rgba=DROP_MARKER_CENTRE_RGBA)
+    else:
+      self._drop_zone = pieces.DropZone(DROP_ZONE_RADIUS_M, DROP_ZONE_RGBA)
+    for piece in (self._floor, self._room, self._drop_zone):
+      self.attach(piece)
     self._scenery = self._scene = None
     if scene_variety or max_distractors:
       self._scenery = Scenery(root, max_distractors, vary_look=scene_variety)
@@ -225,9 +201,12 @@ class TransportArena(composer.Arena):
     root.worldbody.add('camera', name='overview', pos=(-1.3, -2.7, 3.0),
                        xyaxes=(0.555, -0.832, 0, 0.372, 0.248, 0.895),
                        fovy=60)
-    self._corridor = Corridor(width_m=0.6, length_m=0.8, entrance_x_m=3.2,
-                              arena_half_width_m=ARENA_HALF_WIDTH_M)
-    self.attach(self._corridor)
+    self._barrier = pieces.Barrier(kinds=('slit',),
+                                   half_width_m=ARENA_HALF_WIDTH_M,
+                                   height_m=BARRIER_HEIGHT_M)
+    self._pickup_pad = pieces.PickupPad()
+    for piece in (self._barrier, self._pickup_pad):
+      self.attach(piece)
     self._current = None
     self.apply(layout.draw(np.random.RandomState(0)))
 
@@ -237,12 +216,12 @@ class TransportArena(composer.Arena):
 
   def apply(self, drawn):
     """Rewrites the geometry for a layout of plain numbers."""
-    self._corridor.set_geometry(drawn.corridor_width_m,
-                                drawn.corridor_length_m, drawn.corridor_x_m,
-                                drawn.corridor_centre_y_m)
-    self._drop_zone.pos = (drawn.drop_x_m, drawn.drop_y_m, 0.001)
-    if self._drop_zone_centre is not None:  # Just above the ring.
-      self._drop_zone_centre.pos = (drawn.drop_x_m, drawn.drop_y_m, 0.0015)
+    self._barrier.set_geometry(
+        drawn.corridor_x_m, drawn.corridor_length_m,
+        ((drawn.corridor_centre_y_m, drawn.corridor_width_m, 0.0,
+          BARRIER_HEIGHT_M),))
+    self._drop_zone.set_position((drawn.drop_x_m, drawn.drop_y_m))
+    self._pickup_pad.set_position((drawn.pickup_x_m, drawn.pickup_y_m))
     self._current = drawn
 
   @property
@@ -255,25 +234,50 @@ class TransportArena(composer.Arena):
     return self._layout
 
   @property
-  def corridor(self):
-    return self._corridor
+  def barrier(self):
+    """The `pieces.Barrier` across the hall."""
+    return self._barrier
 
   @property
-  def floor(self):
-    return self._floor
+  def openings(self):
+    """The barrier's `pieces.Opening`s, in the order they are passed."""
+    return self._barrier.openings
+
+  @property
+  def barrier_walls(self):
+    """The barrier's solid geoms: touching one is a wall contact."""
+    return self._barrier.walls
+
+  @property
+  def floor_geoms(self):
+    """The geoms that are ground."""
+    return self._floor.geoms
+
+  @property
+  def room(self):
+    """The hall's walls and ceiling (`pieces.Room`)."""
+    return self._room
 
   @property
   def ceiling(self):
     """The roof over the hall, at the barrier's top; drawn by no camera."""
-    return self._ceiling
+    return self._room.ceiling
 
   @property
   def drop_zone(self):
+    """The `pieces.DropZone`: where the payload is to be left."""
     return self._drop_zone
 
   @property
-  def drop_zone_radius_m(self):
-    return DROP_ZONE_RADIUS_M
+  def pickup_pad(self):
+    """The `pieces.PickupPad`: where the payload lies at the start."""
+    return self._pickup_pad
+
+  @property
+  def nominal_pickup_xy_m(self):
+    """Where the payload is said to be: the centre of its range."""
+    return (nominal_value(self._layout.pickup_x_m),
+            nominal_value(self._layout.pickup_y_m))
 
   @property
   def scenery(self):
@@ -288,7 +292,7 @@ class TransportArena(composer.Arena):
     zone with the brief's uncertainty, the barrier and its approaches, and
     the walls.
     """
-    world, corridor = self._current, self._corridor
+    world, barrier = self._current, self._barrier
     before, after = DISTRACTOR_BARRIER_MARGIN_M
     x_lo, x_hi = ARENA_X_RANGE_M
     margin = DISTRACTOR_WALL_MARGIN_M
@@ -298,7 +302,7 @@ class TransportArena(composer.Arena):
                ((world.drop_x_m, world.drop_y_m),
                 DROP_ZONE_RADIUS_M + drop_uncertainty_m
                 + DISTRACTOR_DROP_MARGIN_M)),
-        band_x_m=(corridor.entrance_x_m - before, corridor.exit_x_m + after),
+        band_x_m=(barrier.entrance_x_m - before, barrier.exit_x_m + after),
         area_x_m=(x_lo + margin, x_hi - margin),
         area_y_m=(-ARENA_HALF_WIDTH_M + margin, ARENA_HALF_WIDTH_M - margin))
 
@@ -313,9 +317,9 @@ class TransportArena(composer.Arena):
       return
     self._scene = self._scenery.draw(random_state,
                                      self.keep_clear(**keep_clear))
-    self._scenery.apply(physics, self._scene, floor=self._floor,
-                        side_walls=self._side_walls,
-                        barrier_walls=self._corridor.walls,
+    self._scenery.apply(physics, self._scene, floor=self._floor.geoms[0],
+                        side_walls=self._room.walls,
+                        barrier_walls=self._barrier.walls,
                         payload_geom=payload_geom, light=self._light)
 
   @property

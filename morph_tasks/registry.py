@@ -1,7 +1,10 @@
 """The task registry: names, tags, and `load(name, seed, conditions, **overrides)`.
 
-Overrides and conditions are checked before anything is built; a bad one
-raises a ValueError that names it and its allowed range.
+Each task is a small factory of its world layout, registered with its tags
+by `@add(...)` as dm_control's `TaggedTasks` does; its name is the
+factory's. `load` puts the parts together (`transport_task`). Overrides and
+conditions are checked before anything is built; a bad one raises a
+ValueError that names it and its allowed range.
 """
 
 import dataclasses
@@ -10,10 +13,12 @@ import numbers
 
 import numpy as np
 from dm_control import composer
+from dm_control.utils import containers
 
-from arenas.transport import PAPER_LAYOUT, random_layout, value_bounds
+from arenas.transport import PAPER_LAYOUT, TransportArena, random_layout
+from arenas.transport import value_bounds
 from entities import quadcopter
-from entities.payloads import PAYLOAD_SHAPES
+from entities.payloads import Payload
 from entities.vehicle_geometry import VehicleGeometry
 from morph_tasks import conditions as conditions_lib
 from morph_tasks import environment
@@ -210,32 +215,61 @@ def _check_consistent(layout):
         f'{gap:.3f} m after the corridor exit (x up to {exit_hi:.2f} m)')
 
 
+_TASKS = containers.TaggedTasks()
+add = _TASKS.add
+
+
 def _paper_layout(shape):
   return dataclasses.replace(
       PAPER_LAYOUT, payload_shape=shape,
       corridor_width_m=PAPER_CORRIDOR_WIDTH_M[shape])
 
 
-# name -> (layout factory, tags).
-_TASKS = {}
-for _shape in PAYLOAD_SHAPES:
-  _TASKS[f'paper_{_shape}'] = (
-      lambda shape=_shape: _paper_layout(shape), ('paper', _shape))
-for _shape in PAYLOAD_SHAPES:
-  _TASKS[f'random_{_shape}'] = (
-      lambda shape=_shape: random_layout(shape), ('procedural', _shape))
-_TASKS['random_any'] = (lambda: random_layout(None), ('procedural', 'any'))
+@add('paper', 'box')
+def paper_box():
+  return _paper_layout('box')
+
+
+@add('paper', 'cylinder')
+def paper_cylinder():
+  return _paper_layout('cylinder')
+
+
+@add('paper', 'sphere')
+def paper_sphere():
+  return _paper_layout('sphere')
+
+
+@add('procedural', 'box')
+def random_box():
+  return random_layout('box')
+
+
+@add('procedural', 'cylinder')
+def random_cylinder():
+  return random_layout('cylinder')
+
+
+@add('procedural', 'sphere')
+def random_sphere():
+  return random_layout('sphere')
+
+
+@add('procedural', 'any')
+def random_any():
+  return random_layout(None)
+
 
 ALL = tuple(_TASKS)
-TAGS = tuple(sorted({tag for _, tags in _TASKS.values() for tag in tags}))
+TAGS = tuple(sorted(_TASKS.tags()))
 
 
 def names_for(name_or_tag):
   """Task names for a task name or a tag; raises ValueError if neither."""
   if name_or_tag in _TASKS:
     return (name_or_tag,)
-  names = tuple(name for name, (_, tags) in _TASKS.items()
-                if name_or_tag in tags)
+  tagged = _TASKS.tagged(name_or_tag)
+  names = tuple(name for name in ALL if name in tagged)
   if not names:
     raise ValueError(f'no task or tag named {name_or_tag!r}; tasks: '
                      f'{", ".join(ALL)}; tags: {", ".join(TAGS)}')
@@ -246,8 +280,29 @@ def layout_for(name, **overrides):
   """The world layout of a task with the overrides applied (validated)."""
   if name not in _TASKS:
     raise ValueError(f'unknown task {name!r}; known tasks: {", ".join(ALL)}')
-  factory, _ = _TASKS[name]
-  return apply_overrides(factory(), **overrides)
+  return apply_overrides(_TASKS[name](), **overrides)
+
+
+def transport_task(layout, conditions):
+  """The `Transport` task of a layout, its parts built for the conditions.
+
+  The vehicle is built with the data sheet's rotor lag (each episode sets
+  its own) and, like the payload, with fluid drag when the air has any.
+  """
+  fluid_drag = conditions.air_density_kg_m3 > 0 or (
+      conditions.air_viscosity_pa_s > 0)
+  arena = TransportArena(
+      layout=layout, scene_variety=conditions.scene_variety,
+      max_distractors=conditions.max_distractors,
+      ring_marker=conditions.drop_zone_ring_marker)
+  vehicle = quadcopter.MorphingQuadcopter(
+      rotor_time_constant_s=conditions.data_sheet().rotor_time_constant_s,
+      fluid_drag=fluid_drag)
+  payload = Payload(
+      shape=arena.current.payload_shape,
+      torsional_friction_m=conditions.payload_torsional_friction_m,
+      fluid_drag=fluid_drag)
+  return Transport(arena, vehicle, [payload], conditions=conditions)
 
 
 def load(name, seed=None, conditions='ideal', **overrides):
@@ -267,7 +322,7 @@ def load(name, seed=None, conditions='ideal', **overrides):
   """
   conditions = conditions_lib.resolve(conditions)
   layout = layout_for(name, **overrides)
-  task = Transport(layout=layout, conditions=conditions)
+  task = transport_task(layout, conditions)
   return environment.Environment(
       task, time_limit=task.time_limit_s, random_state=seed,
       raise_exception_on_physics_error=False,

@@ -12,10 +12,7 @@ import numpy as np
 from dm_control import composer
 from dm_control.composer.observation import observable
 
-from arenas.transport import TransportArena
-from arenas.transport import nominal_value
 from entities import quadcopter
-from entities.payloads import Payload
 from morph_tasks import calibration_error as calibration_error_lib
 from morph_tasks import conditions as conditions_lib
 from morph_tasks import disturbances as disturbances_lib
@@ -51,58 +48,100 @@ _CLEARANCE_BOUND_MARGIN_M = 1e-4
 
 
 class Transport(composer.Task):
-  """Carry a payload from the pickup spot through the passage to the zone.
+  """Carry a payload from the pickup spot through the passages to the zone.
 
-  The mission succeeds when the payload, lifted by contact alone, has been
-  carried through the passage, released, lies at rest inside the drop zone
+  The arena's openings form passages (their distinct x-ranges, passed in
+  order along +x; openings side by side are alternatives). The mission
+  succeeds when the payload, lifted by contact alone, has been carried
+  through every passage, released, lies at rest inside the drop zone
   and the vehicle has left it, clear and stable. The episode ends there, at
   the time limit, or at the first failure, whose `progress.failure_reason`
   is one of:
 
   - `physics_error`: the simulation diverged.
-  - `crash_tilt`: the vehicle tilted past 60 degrees.
+  - `crash_tilt`: the vehicle tilted past `max_tilt_rad` (60 degrees).
   - `crash_floor`: the vehicle's frame (not its members) hit the floor.
-  - `bypassed_passage`: the vehicle or the payload was within the barrier's
-    x-range outside its opening (beside it in y, or above its top): the
-    passage is judged by where they cross, not by x alone.
+  - `bypassed_passage`: the vehicle or the payload was within a passage's
+    x-range outside all its openings (beside one in y, above or below it):
+    the passage is judged by where they cross, not by x alone.
   - `payload_dropped`: the payload, once lifted, left the cage before it was
-    through the passage: out of contact with the vehicle and on the floor,
+    through the last passage: out of contact with the vehicle and on the floor,
     or falling away from the vehicle.
   """
 
-  def __init__(self, layout, conditions=conditions_lib.IDEAL,
+  def __init__(self, arena, vehicle, payloads,
+               conditions=conditions_lib.IDEAL,
                time_limit_s=TIME_LIMIT_S,
                physics_timestep_s=PHYSICS_TIMESTEP_S,
-               control_timestep_s=CONTROL_TIMESTEP_S):
+               control_timestep_s=CONTROL_TIMESTEP_S,
+               max_tilt_rad=MAX_TILT_RAD,
+               lifted_clearance_m=LIFTED_CLEARANCE_M,
+               at_rest_speed_m_s=AT_REST_SPEED_M_S,
+               exit_distance_m=EXIT_DISTANCE_M,
+               exit_max_tilt_rad=EXIT_MAX_TILT_RAD,
+               exit_min_altitude_m=EXIT_MIN_ALTITUDE_M,
+               exit_max_speed_m_s=EXIT_MAX_SPEED_M_S,
+               drop_speed_m_s=DROP_SPEED_M_S):
+    """The task of carrying `payloads` through `arena` with `vehicle`.
+
+    Args:
+      arena: a transport arena (`arenas.TransportArena` or any arena with
+        its promises: `floor_geoms`, `barrier_walls`, `openings`,
+        `drop_zone`, `pickup_pad`, `nominal_pickup_xy_m`, `current` with the
+        payload's fields, `regenerate` and `initialize_scene`).
+      vehicle: a `MorphingQuadcopter`, built for these conditions.
+      payloads: a sequence of one `Payload` (one payload is delivered).
+      conditions: a `Conditions` preset or what `conditions.resolve` takes.
+      time_limit_s: episode length (s).
+      physics_timestep_s: MuJoCo's step (s).
+      control_timestep_s: the agent's step (s).
+      max_tilt_rad: a tilt beyond this is a crash (default 60 degrees).
+      lifted_clearance_m: the payload this far above its resting height,
+        off the floor, is airborne (default 0.05 m).
+      at_rest_speed_m_s: a payload slower than this is at rest (0.05 m/s).
+      exit_distance_m: the vehicle has left the payload this far away
+        horizontally (default 0.6 m).
+      exit_max_tilt_rad: it leaves stable below this tilt (20 degrees),
+      exit_min_altitude_m: above this height (0.3 m),
+      exit_max_speed_m_s: and below this speed (1.0 m/s).
+      drop_speed_m_s: a payload out of contact falling this much faster
+        than the vehicle has left the cage (default 1.0 m/s).
+
+    Raises:
+      ValueError: not exactly one payload, or an arena with no opening.
+    """
+    payloads = tuple(payloads)
+    if len(payloads) != 1:
+      raise ValueError(f'payloads: {len(payloads)} given; this task delivers '
+                       'exactly one')
+    if not arena.openings:
+      raise ValueError('the arena has no opening to pass')
     self._conditions = conditions_lib.resolve(conditions)
     self._drawn_conditions = None
     self._drawn_for_mjcf = False
     self._brief_drop_offset_m = (0.0, 0.0)
     c = self._conditions
-    self._arena = TransportArena(
-        layout=layout, scene_variety=c.scene_variety,
-        max_distractors=c.max_distractors,
-        ring_marker=c.drop_zone_ring_marker)
-    # Built with the data sheet's rotor lag; each episode sets its own.
-    fluid_drag = c.air_density_kg_m3 > 0 or c.air_viscosity_pa_s > 0
-    self._vehicle = quadcopter.MorphingQuadcopter(
-        rotor_time_constant_s=c.data_sheet().rotor_time_constant_s,
-        fluid_drag=fluid_drag)
-    self._payload = Payload(
-        shape=self._arena.current.payload_shape,
-        torsional_friction_m=c.payload_torsional_friction_m,
-        fluid_drag=fluid_drag)
+    self._arena, self._vehicle, self._payload = arena, vehicle, payloads[0]
+    self._max_tilt_rad = max_tilt_rad
+    self._lifted_clearance_m = lifted_clearance_m
+    self._at_rest_speed_m_s = at_rest_speed_m_s
+    self._exit_distance_m = exit_distance_m
+    self._exit_max_tilt_rad = exit_max_tilt_rad
+    self._exit_min_altitude_m = exit_min_altitude_m
+    self._exit_max_speed_m_s = exit_max_speed_m_s
+    self._drop_speed_m_s = drop_speed_m_s
     # Rolling friction where a payload rolls, on the floor: an explicit pair
     # with MuJoCo's rolling friction (condim 6) replaces that pair's dynamic
     # contact; the grasp's contacts keep condim 4, cheaper to solve.
     self._payload_floor_pair = None
     if c.payload_rolling_friction_m > 0:
       self._payload_floor_pair = self._arena.mjcf_model.contact.add(
-          'pair', geom1=self._payload.geom, geom2=self._arena.floor)
+          'pair', geom1=self._payload.geom, geom2=self._arena.floor_geoms[0])
     # The model built now is then the first episode's, if the world is fixed.
     self._fit_payload_to_world()
     self._arena.add_free_entity(self._vehicle)
     self._arena.add_free_entity(self._payload)
+    self._arena.drop_zone.register_geoms(self._payload.geom)
     self._time_limit_s = time_limit_s
     self.set_timesteps(control_timestep=control_timestep_s,
                        physics_timestep=physics_timestep_s)
@@ -205,12 +244,11 @@ class Transport(composer.Task):
     Returns:
       {'pickup_xy_m': (x_o, y_o), 'drop_xy_m': (x_g, y_g)}.
     """
-    layout, world = self._arena.layout, self._arena.current
+    drop_x, drop_y = self._arena.drop_zone.xy_m
     return dict(
-        pickup_xy_m=(nominal_value(layout.pickup_x_m),
-                     nominal_value(layout.pickup_y_m)),
-        drop_xy_m=(world.drop_x_m + self._brief_drop_offset_m[0],
-                   world.drop_y_m + self._brief_drop_offset_m[1]))
+        pickup_xy_m=tuple(self._arena.nominal_pickup_xy_m),
+        drop_xy_m=(drop_x + self._brief_drop_offset_m[0],
+                   drop_y + self._brief_drop_offset_m[1]))
 
   @property
   def progress(self):
@@ -271,10 +309,11 @@ class Transport(composer.Task):
                                angular_velocity=np.zeros(3))
     physics.bind(self._vehicle.joints).qpos = 0.0
     half_yaw = world.payload_yaw_rad / 2
+    pickup_x, pickup_y = self._arena.pickup_pad.xy_m
     self._payload.set_pose(
         physics,
         # A hair above the floor, so it settles instead of starting in contact.
-        position=(world.pickup_x_m, world.pickup_y_m,
+        position=(pickup_x, pickup_y,
                   self._payload.resting_height_m + 1e-3),
         quaternion=(np.cos(half_yaw), 0.0, 0.0, np.sin(half_yaw)))
     self._payload.set_velocity(physics, velocity=np.zeros(3),
@@ -287,12 +326,14 @@ class Transport(composer.Task):
     self._wall_touching = False
     self._wall_contacts = 0
     self._min_wall_clearance_m = np.inf
-    corridor = self._arena.corridor
-    half_width = corridor.width_m / 2
-    # (x_lo, x_hi, y_lo, y_hi, top) of the opening, as the walls stand.
-    self._opening = (corridor.entrance_x_m, corridor.exit_x_m,
-                     corridor.centre_y_m - half_width,
-                     corridor.centre_y_m + half_width, corridor.height_m)
+    # The openings as the walls stand, and the passages: the distinct
+    # x-ranges of openings, passed one after another along +x (openings
+    # side by side in one barrier share a passage; any one of them will do).
+    self._openings = tuple(self._arena.openings)
+    self._passages = sorted({(o.entrance_x_m, o.exit_x_m)
+                             for o in self._openings})
+    self._passing = 0  # Index of the passage the payload is to pass next.
+    self._in_passage = False  # Within that passage's x-range, airborne.
 
   def after_compile(self, physics, random_state):
     self._bind(physics)
@@ -313,9 +354,9 @@ class Transport(composer.Task):
     self._payload_geom_id = int(self._payload_geom.element_id)
     self._wall_geom_ids = np.array([
         model.name2id(w.full_identifier, 'geom')
-        for w in self._arena.corridor.walls])
+        for w in self._arena.barrier_walls])
     self._floor_geom_id = model.name2id(
-        self._arena.floor.full_identifier, 'geom')
+        self._arena.floor_geoms[0].full_identifier, 'geom')
     self._disturbances.bind(
         physics, floor_height_m=float(model.geom_pos[self._floor_geom_id, 2]))
     self._calibration_error.bind(physics)
@@ -337,17 +378,18 @@ class Transport(composer.Task):
     self._hull_floor_pairs = _pair_set(self._hull_geom_ids, floor)
     self._wall_half_sizes = physics.model.geom_size[self._wall_geom_ids].copy()
     self._mover_rbound = physics.model.geom_rbound[self._mover_geom_ids].copy()
-    # Nothing farther than its reach from the barrier can touch it; the
-    # barrier spans the arena, so x alone decides. The vehicle reaches no
-    # farther than its open tips, the payload than its bounding sphere; the
-    # factor of two is margin.
-    corridor = self._arena.corridor
+    # Nothing farther than its reach from the barriers can touch them: x
+    # alone decides, between the first entrance and the last exit. The
+    # vehicle reaches no farther than its open tips, the payload than its
+    # bounding sphere; the factor of two is margin.
+    x_lo = min(o.entrance_x_m for o in self._arena.openings)
+    x_hi = max(o.exit_x_m for o in self._arena.openings)
     vehicle_reach = self._calibration.open_reach_m
     payload_reach = float(physics.model.geom_rbound[self._payload_geom_id])
-    self._wall_zone_vehicle_x = (corridor.entrance_x_m - 2 * vehicle_reach,
-                                 corridor.exit_x_m + 2 * vehicle_reach)
-    self._wall_zone_payload_x = (corridor.entrance_x_m - 2 * payload_reach,
-                                 corridor.exit_x_m + 2 * payload_reach)
+    self._wall_zone_vehicle_x = (x_lo - 2 * vehicle_reach,
+                                 x_hi + 2 * vehicle_reach)
+    self._wall_zone_payload_x = (x_lo - 2 * payload_reach,
+                                 x_hi + 2 * payload_reach)
 
   # -- Hooks ----------------------------------------------------------------
 
@@ -385,7 +427,7 @@ class Transport(composer.Task):
     contacts = self._contact_summary(contact_pairs)
     self._update_wall_clearance(physics)
     airborne = (payload_pos[2] > self._payload.resting_height_m
-                + LIFTED_CLEARANCE_M and not contacts['payload_floor'])
+                + self._lifted_clearance_m and not contacts['payload_floor'])
     grip_force_n = (self._grip_force_n(physics, contact_pairs)
                     if contacts['payload_vehicle'] else 0.0)
     self._log.append(time_s=float(data.time), hub=data.xpos[body].copy(),
@@ -456,7 +498,7 @@ class Transport(composer.Task):
   def _wall_distance_lower_bounds(self, physics):
     """(walls, movers): distance of each mover's bounding sphere to each wall.
 
-    The walls are fixed, axis-aligned boxes (the corridor never turns), so
+    The walls are fixed, axis-aligned boxes (the barriers never turn), so
     a centre's distance to a box is its excess over the half sizes.
     """
     data = physics.data.ptr
@@ -468,8 +510,7 @@ class Transport(composer.Task):
     return np.sqrt((outside * outside).sum(-1)) - self._mover_rbound[None, :]
 
   def _update_progress(self, physics, com, tilt, payload_pos, contacts):
-    progress, world = self._progress, self._arena.current
-    corridor = self._arena.corridor
+    progress = self._progress
     time_s = float(physics.data.ptr.time)
     if progress.failed or progress.success_time_s is not None:
       return
@@ -478,7 +519,7 @@ class Transport(composer.Task):
         _DIVERGENCE_WARNINGS].any():
       progress.crashed, progress.failure_reason = True, 'physics_error'
       return
-    if tilt > MAX_TILT_RAD:
+    if tilt > self._max_tilt_rad:
       progress.crashed, progress.failure_reason = True, 'crash_tilt'
       return
     if contacts['hull_floor']:
@@ -497,49 +538,61 @@ class Transport(composer.Task):
         and self._left_the_cage(physics, airborne, contacts)):
       progress.failure_reason = 'payload_dropped'
       return
-    inside_x = corridor.entrance_x_m <= payload_pos[0] <= corridor.exit_x_m
-    if progress.lifted and inside_x and airborne:
-      progress.in_passage = True
-    if progress.in_passage and payload_pos[0] > corridor.exit_x_m:
-      progress.through_passage = True
+    if progress.lifted and not progress.through_passage:
+      self._pass_passages(payload_pos[0], airborne)
     if progress.through_passage and not contacts['payload_vehicle']:
       progress.released = True
-    in_zone = math.hypot(payload_pos[0] - world.drop_x_m,
-                         payload_pos[1] - world.drop_y_m) <= (
-                             self._arena.drop_zone_radius_m)
+    in_zone = self._arena.drop_zone.inside(self._payload.geom)
     at_rest = (progress.released and contacts['payload_floor']
                and not contacts['payload_vehicle']
                and math.hypot(*self._payload_velocity(physics))
-               < AT_REST_SPEED_M_S)
+               < self._at_rest_speed_m_s)
     progress.at_rest_in_zone = bool(progress.released and in_zone and at_rest)
     if progress.at_rest_in_zone:
       away = math.hypot(com[0] - payload_pos[0],
-                        com[1] - payload_pos[1]) > EXIT_DISTANCE_M
-      stable = (tilt < EXIT_MAX_TILT_RAD and com[2] > EXIT_MIN_ALTITUDE_M
+                        com[1] - payload_pos[1]) > self._exit_distance_m
+      stable = (tilt < self._exit_max_tilt_rad
+                and com[2] > self._exit_min_altitude_m
                 and math.hypot(*data.cvel[self._vehicle_body_id, 3:])
-                < EXIT_MAX_SPEED_M_S)
+                < self._exit_max_speed_m_s)
       if away and stable:
         progress.exited = True
         progress.success_time_s = time_s
 
+  def _pass_passages(self, payload_x, airborne):
+    """Advances through the passages as the lifted payload crosses them.
+
+    The payload is in a passage once it is airborne within its x-range, and
+    through it once past its exit; through the last, it is through them all.
+    """
+    entrance_x, exit_x = self._passages[self._passing]
+    if airborne and entrance_x <= payload_x <= exit_x:
+      self._in_passage = self._progress.in_passage = True
+    if self._in_passage and payload_x > exit_x:
+      self._passing += 1
+      self._in_passage = False
+      if self._passing == len(self._passages):
+        self._progress.through_passage = True
+
   def _outside_opening(self, point):
-    """Whether `point` is within the barrier's x-range but not its opening.
+    """Whether `point` is within a passage's x-range but in none of its openings.
 
     Sampled every control step: a crossing that skipped the whole x-range
     between two samples (faster than 20 m/s through the shortest barrier)
-    would not be seen here, but then the payload is never `in_passage`
-    either, so it cannot count as a passage.
+    would not be seen here, but then the payload is never in that passage
+    either, so it cannot count as passed.
     """
-    x_lo, x_hi, y_lo, y_hi, top = self._opening
-    return (x_lo <= point[0] <= x_hi
-            and not (y_lo <= point[1] <= y_hi and point[2] <= top))
+    x = point[0]
+    return (any(lo <= x <= hi for lo, hi in self._passages)
+            and not any(o.contains(point) for o in self._openings))
 
   def _left_the_cage(self, physics, airborne, contacts):
     """Whether a payload out of contact with the vehicle is down or falling."""
     if contacts['payload_floor'] or not airborne:
       return True
     vehicle_vz = physics.data.ptr.cvel[self._vehicle_body_id, 5]
-    return self._payload_velocity(physics)[2] < vehicle_vz - DROP_SPEED_M_S
+    return (self._payload_velocity(physics)[2]
+            < vehicle_vz - self._drop_speed_m_s)
 
   # -- dm_env ---------------------------------------------------------------
 
@@ -555,18 +608,19 @@ class Transport(composer.Task):
 
   def _shaping(self, stage):
     """Progress in [0, 1) within a stage, from distances in the world."""
-    log, world = self._log, self._arena.current
+    log = self._log
+    drop_x, drop_y = self._arena.drop_zone.xy_m
     com, payload = log.last('com'), log.last('payload')
     apart = math.hypot(com[0] - payload[0], com[1] - payload[1])
     if stage == 0:  # Bring the vehicle over the payload.
       return 0.9 * math.exp(-apart)
-    if stage in (1, 2):  # Carry it toward and through the corridor.
-      target = self._arena.corridor.exit_x_m
+    if stage in (1, 2):  # Carry it toward and through the passages.
+      target = self._passages[-1][1]
       return 0.9 * math.exp(-max(0.0, target - payload[0]))
     if stage in (3, 4):  # Put it into the zone.
-      return 0.9 * math.exp(-math.hypot(payload[0] - world.drop_x_m,
-                                        payload[1] - world.drop_y_m))
-    return 0.9 * min(1.0, apart / EXIT_DISTANCE_M)
+      return 0.9 * math.exp(-math.hypot(payload[0] - drop_x,
+                                        payload[1] - drop_y))
+    return 0.9 * min(1.0, apart / self._exit_distance_m)
 
   def should_terminate_episode(self, physics):
     return self._progress.failed or self._progress.exited

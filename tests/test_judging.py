@@ -135,14 +135,14 @@ class TestPassage:
       heights.append(float(env.physics.bind(env.task.vehicle.body).xpos[2]))
       if timestep.last():
         break
-    assert max(heights) < env.task.arena.corridor.height_m
+    assert max(heights) < env.task.arena.barrier.height_m
     assert max(heights) > 3.3  # It did reach the roof.
     group = int(env.physics.bind(ceiling).group)
     assert mujoco.MjvOption().geomgroup[group] == 0
 
   def test_through_the_opening_is_a_passage(self, env):
     above = _grasp_and_lift(env)
-    corridor = env.task.arena.corridor
+    corridor = env.task.arena.openings[0]
     y, z = corridor.centre_y_m, FLIGHT_HEIGHT_M
     timestep = _drive(env, [above, (corridor.entrance_x_m - 0.6, y, z),
                             (corridor.exit_x_m + 0.5, y, z)],
@@ -155,12 +155,12 @@ class TestPassage:
   @pytest.mark.parametrize('route', ['over', 'around'])
   def test_over_or_around_the_barrier_is_no_passage(self, env, route):
     arena = env.task.arena
-    corridor = arena.corridor
+    corridor = arena.openings[0]
     # The kinematic path needs the way cleared that the room blocks.
-    _disable_collisions(env, [arena.ceiling, *corridor.walls])
+    _disable_collisions(env, [arena.ceiling, *arena.barrier_walls])
     above = _grasp_and_lift(env)
     if route == 'over':  # Payload and hub above the walls' top.
-      y, z = corridor.centre_y_m, corridor.height_m + 1.0
+      y, z = corridor.centre_y_m, corridor.top_m + 1.0
     else:  # At flight height, beside the opening.
       y, z = corridor.centre_y_m + corridor.width_m / 2 + 0.8, FLIGHT_HEIGHT_M
     before, after = corridor.entrance_x_m - 0.6, corridor.exit_x_m + 0.5

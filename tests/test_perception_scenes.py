@@ -134,7 +134,7 @@ def test_drop_zone_marker_in_varied_scenes(seed):
   env = _scene(seed)
   camera = env.task.calibration.down_camera
   brief = env.brief[2:]
-  truth = env.physics.bind(env.task.arena.drop_zone).xpos[:2].copy()
+  truth = env.physics.bind(env.task.arena.drop_zone.geom).xpos[:2].copy()
   error_m = env.task.sensor_data_sheet.drop_zone_brief_error_m
   assert np.linalg.norm(brief - truth) <= error_m + 1e-9
   rng = np.random.default_rng(200 + seed)

@@ -395,7 +395,7 @@ def _scene_of(env):
   physics, arena = env.physics, env.task.arena
   distractors = physics.bind(list(arena.scenery.distractors)).xpos
   shown = distractors[distractors[:, 2] > 0]
-  return (physics.bind(arena.floor).rgba.copy(),
+  return (physics.bind(arena.floor_geoms[0]).rgba.copy(),
           physics.bind(env.task.payload.geom).rgba.copy(), shown.copy())
 
 
@@ -428,7 +428,7 @@ def test_distractors_lie_clear_of_the_mission():
   max_distractors = env.task.conditions.max_distractors
   for _ in range(40):
     env.reset()
-    world, corridor = env.task.world, arena.corridor
+    world, corridor = env.task.world, arena.barrier
     _, _, clutter = _scene_of(env)
     counts.append(len(clutter))
     for slot, (x, y, z) in enumerate(clutter):
@@ -438,7 +438,7 @@ def test_distractors_lie_clear_of_the_mission():
           >= max(0.6, env.task.calibration.open_reach_m)
       assert np.hypot(x, y) - radius >= env.task.calibration.open_reach_m
       assert np.hypot(x - world.drop_x_m, y - world.drop_y_m) - radius >= (
-          arena.drop_zone_radius_m
+          arena.drop_zone.radius_m
           + env.task.conditions.drop_zone_brief_error_m)
       assert not (corridor.entrance_x_m - 0.5 < x + radius
                   and x - radius < corridor.exit_x_m + 0.5)

@@ -41,7 +41,7 @@ def _place(env, x_m):
   joints.qpos = joints.range[:, 1]
   physics.forward()
   tips_y = physics.bind(vehicle.tip_points).xpos[:, 1]
-  assert np.all(np.abs(tips_y) < env.task.arena.corridor.width_m / 2)
+  assert np.all(np.abs(tips_y) < env.task.arena.openings[0].width_m / 2)
   return physics.bind(vehicle.body).xpos.copy()
 
 
@@ -72,7 +72,7 @@ def open_view_pixels(env):
 @pytest.mark.parametrize('where', ['entrance', 'middle', 'exit', 'drop'])
 def test_the_vehicle_is_in_view_through_the_passage(env, open_view_pixels,
                                                     where):
-  corridor = env.task.arena.corridor
+  corridor = env.task.arena.barrier
   x_m = dict(entrance=corridor.entrance_x_m + INSIDE_M,
              middle=(corridor.entrance_x_m + corridor.exit_x_m) / 2,
              exit=corridor.exit_x_m - INSIDE_M,

@@ -81,9 +81,9 @@ def _geom_ids(physics, geoms):
   return set(int(i) for i in np.atleast_1d(physics.bind(geoms).element_id))
 
 
-def _corridor_faces(physics, corridor):
-  """(inner gap width, entrance x, exit x) of the compiled corridor walls."""
-  walls = physics.bind(corridor.walls)
+def _corridor_faces(physics, arena):
+  """(inner gap width, entrance x, exit x) of the compiled barrier walls."""
+  walls = physics.bind(arena.barrier_walls)
   pos, size = walls.xpos, walls.size
   upper, lower = np.argmax(pos[:, 1]), np.argmin(pos[:, 1])
   gap = ((pos[upper, 1] - size[upper, 1]) - (pos[lower, 1] + size[lower, 1]))
@@ -350,7 +350,7 @@ class TestStanding:
     """Every vehicle-floor contact is a tip, and all four tips touch."""
     del standing
     physics, task = paper_env.physics, paper_env.task
-    floor = int(physics.bind(task.arena.floor).element_id)
+    floor = int(physics.bind(task.arena.floor_geoms[0]).element_id)
     vehicle_geoms = task.vehicle.mjcf_model.find_all('geom')
     vehicle_ids = _geom_ids(physics, vehicle_geoms)
     touching = set()
@@ -408,7 +408,7 @@ class TestTipSensors:
     env = paper_env
     env.reset()
     physics, task = env.physics, env.task
-    walls = physics.bind(task.arena.corridor.walls)
+    walls = physics.bind(task.arena.barrier_walls)
     upper = int(np.argmax(walls.xpos[:, 1]))
     face_x = walls.xpos[upper, 0] - walls.size[upper, 0]
     wall_y = float(walls.xpos[upper, 1])
@@ -437,7 +437,7 @@ class TestOverrides:
     env = make_env('paper_box', corridor_width=0.8, corridor_length=0.5,
                    corridor_x=3.5)
     env.reset()
-    gap, entrance, exit_ = _corridor_faces(env.physics, env.task.arena.corridor)
+    gap, entrance, exit_ = _corridor_faces(env.physics, env.task.arena)
     assert gap == pytest.approx(0.8, abs=1e-9)
     assert entrance == pytest.approx(3.5, abs=1e-9)
     assert exit_ == pytest.approx(4.0, abs=1e-9)
@@ -465,7 +465,7 @@ class TestOverrides:
     physics, task = env.physics, env.task
     np.testing.assert_allclose(physics.bind(task.payload.geom).xpos[:2],
                                (1.8, 0.4), atol=1e-6)
-    np.testing.assert_allclose(physics.bind(task.arena.drop_zone).xpos[:2],
+    np.testing.assert_allclose(physics.bind(task.arena.drop_zone.geom).xpos[:2],
                                (5.5, -0.6), atol=1e-9)
 
   def test_an_override_leaves_the_rest_of_the_seeds_world(self):
@@ -495,7 +495,7 @@ class TestOverrides:
     for _ in range(3):
       env.reset()
       worlds.append(env.task.world)
-      gap, _, _ = _corridor_faces(env.physics, env.task.arena.corridor)
+      gap, _, _ = _corridor_faces(env.physics, env.task.arena)
       assert gap == pytest.approx(0.8, abs=1e-9)
     assert all(w.corridor_width_m == 0.8 for w in worlds)
     assert all(w.payload_mass_kg == 0.7 for w in worlds)
@@ -651,13 +651,13 @@ class TestArenaRegeneration:
       assert (world.drop_x_m, world.drop_y_m) == drops[index]
       seen.append(index)
       physics = mjcf.Physics.from_mjcf_model(arena.mjcf_model)
-      gap, entrance, exit_ = _corridor_faces(physics, arena.corridor)
+      gap, entrance, exit_ = _corridor_faces(physics, arena)
       assert gap == pytest.approx(widths[index], abs=1e-9)
       assert entrance == pytest.approx(entrances[index], abs=1e-9)
       assert exit_ == pytest.approx(entrances[index] + lengths[index],
                                     abs=1e-9)
       np.testing.assert_allclose(
-          physics.bind(arena.drop_zone).xpos[:2], drops[index], atol=1e-9)
+          physics.bind(arena.drop_zone.geom).xpos[:2], drops[index], atol=1e-9)
     # Consecutive regenerations walk the sequence in order, wrapping round.
     assert all((b - a) % len(widths) == 1 for a, b in zip(seen, seen[1:]))
 
