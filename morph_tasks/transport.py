@@ -13,6 +13,7 @@ from dm_control import composer
 from dm_control.composer.observation import observable
 
 from entities import quadcopter
+from morph_tasks import barriers
 from morph_tasks import calibration_error as calibration_error_lib
 from morph_tasks import conditions as conditions_lib
 from morph_tasks import disturbances as disturbances_lib
@@ -40,11 +41,6 @@ VEHICLE_START_XY_M = (0.0, 0.0)
 ROLLING_PAYLOAD_SHAPES = ('sphere', 'cylinder')
 _DIVERGENCE_WARNINGS = np.array([int(mujoco.mjtWarning.mjWARN_BADQACC),
                                  int(mujoco.mjtWarning.mjWARN_BADQPOS)])
-# Clearances are measured up to this; a larger one is reported as this.
-WALL_CLEARANCE_HORIZON_M = 0.6
-# Slack on the bounding-sphere test that skips far geom pairs (m); far above
-# mj_geomDistance's solver tolerance.
-_CLEARANCE_BOUND_MARGIN_M = 1e-4
 
 
 class Transport(composer.Task):
@@ -114,8 +110,8 @@ class Transport(composer.Task):
     if len(payloads) != 1:
       raise ValueError(f'payloads: {len(payloads)} given; this task delivers '
                        'exactly one')
-    if not arena.openings:
-      raise ValueError('the arena has no opening to pass')
+    # The openings as built; each episode takes them as its walls stand.
+    self._passages = barriers.Passages(arena.openings)
     self._conditions = conditions_lib.resolve(conditions)
     self._drawn_conditions = None
     self._drawn_for_mjcf = False
@@ -325,15 +321,9 @@ class Transport(composer.Task):
     self._log = EpisodeLog()
     self._wall_touching = False
     self._wall_contacts = 0
-    self._min_wall_clearance_m = np.inf
-    # The openings as the walls stand, and the passages: the distinct
-    # x-ranges of openings, passed one after another along +x (openings
-    # side by side in one barrier share a passage; any one of them will do).
-    self._openings = tuple(self._arena.openings)
-    self._passages = sorted({(o.entrance_x_m, o.exit_x_m)
-                             for o in self._openings})
-    self._passing = 0  # Index of the passage the payload is to pass next.
-    self._in_passage = False  # Within that passage's x-range, airborne.
+    self._wall_clearance.min_m = np.inf  # Bound in `after_compile`.
+    # The openings as the walls stand this episode.
+    self._passages = barriers.Passages(self._arena.openings)
 
   def after_compile(self, physics, random_state):
     self._bind(physics)
@@ -362,7 +352,6 @@ class Transport(composer.Task):
     self._calibration_error.bind(physics)
     self._mover_geom_ids = np.append(self._vehicle_geom_ids,
                                      self._payload_geom_id)
-    self._geom_distance_fromto = np.zeros(6)
     self._contact_wrench = np.zeros(6)
     # Raw indices, so the hooks read MjData arrays without bindings.
     self._vehicle_body_id = int(self._vehicle_body.element_id)
@@ -376,14 +365,13 @@ class Transport(composer.Task):
     self._payload_floor_pairs = _pair_set(payload, floor)
     self._payload_vehicle_pairs = _pair_set(payload, self._vehicle_geom_ids)
     self._hull_floor_pairs = _pair_set(self._hull_geom_ids, floor)
-    self._wall_half_sizes = physics.model.geom_size[self._wall_geom_ids].copy()
-    self._mover_rbound = physics.model.geom_rbound[self._mover_geom_ids].copy()
+    self._wall_clearance = barriers.WallClearance(
+        physics, self._wall_geom_ids, self._mover_geom_ids)
     # Nothing farther than its reach from the barriers can touch them: x
     # alone decides, between the first entrance and the last exit. The
     # vehicle reaches no farther than its open tips, the payload than its
     # bounding sphere; the factor of two is margin.
-    x_lo = min(o.entrance_x_m for o in self._arena.openings)
-    x_hi = max(o.exit_x_m for o in self._arena.openings)
+    x_lo, x_hi = barriers.Passages(self._arena.openings).x_range_m
     vehicle_reach = self._calibration.open_reach_m
     payload_reach = float(physics.model.geom_rbound[self._payload_geom_id])
     self._wall_zone_vehicle_x = (x_lo - 2 * vehicle_reach,
@@ -425,7 +413,8 @@ class Transport(composer.Task):
     payload_pos = data.geom_xpos[self._payload_geom_id].copy()
     contact_pairs = _contact_pairs(physics)
     contacts = self._contact_summary(contact_pairs)
-    self._update_wall_clearance(physics)
+    if self._near_barrier(data):
+      self._wall_clearance.update(physics)
     airborne = (payload_pos[2] > self._payload.resting_height_m
                 + self._lifted_clearance_m and not contacts['payload_floor'])
     grip_force_n = (self._grip_force_n(physics, contact_pairs)
@@ -474,41 +463,6 @@ class Transport(composer.Task):
             contact_pairs),
         hull_floor=not self._hull_floor_pairs.isdisjoint(contact_pairs))
 
-  def _update_wall_clearance(self, physics):
-    if not self._near_barrier(physics.data.ptr):
-      return
-    # mj_geomDistance caps at the horizon, so the minimum is at most that.
-    # It is needed only for the pairs that might beat the minimum so far:
-    # a geom clear of a wall box is no nearer than its centre's distance to
-    # the box less its bounding radius, and pairs whose bound is no better
-    # are skipped. The bound fails only for geoms inside a box (negative
-    # distances), so those pairs are always measured; the margin covers the
-    # distance solver's tolerance.
-    best = min(self._min_wall_clearance_m, WALL_CLEARANCE_HORIZON_M)
-    bounds = self._wall_distance_lower_bounds(physics)
-    measure = bounds < max(best, 0.0) + _CLEARANCE_BOUND_MARGIN_M
-    for wall, mover in np.argwhere(measure):
-      distance = mujoco.mj_geomDistance(
-          physics.model.ptr, physics.data.ptr,
-          int(self._wall_geom_ids[wall]), int(self._mover_geom_ids[mover]),
-          WALL_CLEARANCE_HORIZON_M, self._geom_distance_fromto)
-      best = min(best, distance)
-    self._min_wall_clearance_m = best
-
-  def _wall_distance_lower_bounds(self, physics):
-    """(walls, movers): distance of each mover's bounding sphere to each wall.
-
-    The walls are fixed, axis-aligned boxes (the barriers never turn), so
-    a centre's distance to a box is its excess over the half sizes.
-    """
-    data = physics.data.ptr
-    centres = data.geom_xpos[self._mover_geom_ids]
-    walls = data.geom_xpos[self._wall_geom_ids]
-    outside = np.maximum(
-        np.abs(centres[None, :, :] - walls[:, None, :])
-        - self._wall_half_sizes[:, None, :], 0.0)
-    return np.sqrt((outside * outside).sum(-1)) - self._mover_rbound[None, :]
-
   def _update_progress(self, physics, com, tilt, payload_pos, contacts):
     progress = self._progress
     time_s = float(physics.data.ptr.time)
@@ -525,8 +479,8 @@ class Transport(composer.Task):
     if contacts['hull_floor']:
       progress.crashed, progress.failure_reason = True, 'crash_floor'
       return
-    if (self._outside_opening(data.xpos[self._vehicle_body_id])
-        or self._outside_opening(payload_pos)):
+    if (self._passages.outside(data.xpos[self._vehicle_body_id])
+        or self._passages.outside(payload_pos)):
       progress.failure_reason = 'bypassed_passage'
       return
 
@@ -539,7 +493,7 @@ class Transport(composer.Task):
       progress.failure_reason = 'payload_dropped'
       return
     if progress.lifted and not progress.through_passage:
-      self._pass_passages(payload_pos[0], airborne)
+      self._passages.advance(progress, payload_pos[0], airborne)
     if progress.through_passage and not contacts['payload_vehicle']:
       progress.released = True
     in_zone = self._arena.drop_zone.inside(self._payload.geom)
@@ -558,33 +512,6 @@ class Transport(composer.Task):
       if away and stable:
         progress.exited = True
         progress.success_time_s = time_s
-
-  def _pass_passages(self, payload_x, airborne):
-    """Advances through the passages as the lifted payload crosses them.
-
-    The payload is in a passage once it is airborne within its x-range, and
-    through it once past its exit; through the last, it is through them all.
-    """
-    entrance_x, exit_x = self._passages[self._passing]
-    if airborne and entrance_x <= payload_x <= exit_x:
-      self._in_passage = self._progress.in_passage = True
-    if self._in_passage and payload_x > exit_x:
-      self._passing += 1
-      self._in_passage = False
-      if self._passing == len(self._passages):
-        self._progress.through_passage = True
-
-  def _outside_opening(self, point):
-    """Whether `point` is within a passage's x-range but in none of its openings.
-
-    Sampled every control step: a crossing that skipped the whole x-range
-    between two samples (faster than 20 m/s through the shortest barrier)
-    would not be seen here, but then the payload is never in that passage
-    either, so it cannot count as passed.
-    """
-    x = point[0]
-    return (any(lo <= x <= hi for lo, hi in self._passages)
-            and not any(o.contains(point) for o in self._openings))
 
   def _left_the_cage(self, physics, airborne, contacts):
     """Whether a payload out of contact with the vehicle is down or falling."""
@@ -615,7 +542,7 @@ class Transport(composer.Task):
     if stage == 0:  # Bring the vehicle over the payload.
       return 0.9 * math.exp(-apart)
     if stage in (1, 2):  # Carry it toward and through the passages.
-      target = self._passages[-1][1]
+      target = self._passages.last_exit_x_m
       return 0.9 * math.exp(-max(0.0, target - payload[0]))
     if stage in (3, 4):  # Put it into the zone.
       return 0.9 * math.exp(-math.hypot(payload[0] - drop_x,
@@ -636,8 +563,8 @@ class Transport(composer.Task):
 
   @property
   def min_wall_clearance_m(self):
-    return (None if not np.isfinite(self._min_wall_clearance_m)
-            else float(self._min_wall_clearance_m))
+    clearance = self._wall_clearance.min_m
+    return None if not np.isfinite(clearance) else float(clearance)
 
 
 def _pair_set(a_ids, b_ids):

@@ -483,10 +483,9 @@ def test_data_sheet_describes_the_marker_and_the_cameras():
   env.reset()
   sheet, conditions = env.task.sensor_data_sheet, env.task.conditions
   inner_m, outer_m = sheet.drop_zone_marker_radii_m
-  arena = env.task.arena.mjcf_model
-  assert env.physics.bind(arena.find('geom', 'drop_zone')).size[0] == outer_m
-  assert env.physics.bind(
-      arena.find('geom', 'drop_zone_centre')).size[0] == inner_m
+  zone = env.task.arena.drop_zone
+  assert env.physics.bind(zone.geom).size[0] == outer_m
+  assert env.physics.bind(zone.centre_geom).size[0] == inner_m
   assert (sheet.down_camera_hz, sheet.front_camera_hz) == (
       conditions.down_camera_hz, conditions.front_camera_hz)
   assert sheet.camera_exposure_drift_frac == (
