@@ -12,7 +12,6 @@ import numpy as np
 from dm_control import composer
 from dm_control.composer.observation import observable
 
-from entities import quadcopter
 from morph_tasks import barriers
 from morph_tasks import calibration_error as calibration_error_lib
 from morph_tasks import conditions as conditions_lib
