@@ -7,6 +7,7 @@ of the task with both updaters, the same seed and actions, the cameras on.
 """
 
 import collections
+import types
 
 import numpy as np
 import pytest
@@ -15,7 +16,6 @@ from dm_control.composer import variation
 from dm_control.composer.observation import observable
 from dm_control.composer.observation import updater as composer_updater
 
-from morph_tasks import environment
 from morph_tasks import observation_updater
 from morph_tasks import registry
 
@@ -116,32 +116,34 @@ def _assert_same(expected, actual):
     assert np.array_equal(a, b), name
 
 
-def _composer_updater_env(monkeypatch, conditions):
+def _composer_updater_env(task, conditions):
   """The task's environment observed by composer's own updater."""
-  with monkeypatch.context() as patch:
-    patch.setattr(environment.Environment, '_make_observation_updater',
-                  composer.Environment._make_observation_updater)
-    env = registry.load('paper_box', seed=5, conditions=conditions)
-    first = env.reset()  # A fixed world makes its last updater here.
-  assert type(env._observation_updater) is composer_updater.Updater  # pylint: disable=protected-access
-  return env, first
+  env = registry.load(task, seed=5, conditions=conditions)
+  # On the instance: every later compile (a procedural world's every reset)
+  # makes composer's updater too.
+  env._make_observation_updater = types.MethodType(  # pylint: disable=protected-access
+      composer.Environment._make_observation_updater, env)  # pylint: disable=protected-access
+  return env
 
 
+@pytest.mark.parametrize('task', ['paper_box', 'random_any'])
 @pytest.mark.parametrize('conditions', ['ideal', 'realistic'])
-def test_episodes_are_the_same_with_composers_updater(monkeypatch,
-                                                      conditions):
-  reference, first_reference = _composer_updater_env(monkeypatch, conditions)
-  lean = registry.load('paper_box', seed=5, conditions=conditions)
-  first_lean = lean.reset()
+def test_episodes_are_the_same_with_composers_updater(task, conditions):
+  reference = _composer_updater_env(task, conditions)
+  lean = registry.load(task, seed=5, conditions=conditions)
+  first_reference, first_lean = reference.reset(), lean.reset()
+  assert type(reference._observation_updater) is composer_updater.Updater  # pylint: disable=protected-access
   assert isinstance(lean._observation_updater, observation_updater.Updater)  # pylint: disable=protected-access
   _assert_same(first_reference.observation, first_lean.observation)
   spec = lean.action_spec()
-  # Random thrusts, 3 s an episode: the cameras take a few frames each.
+  # Random thrusts, 3 s an episode (a procedural world compiles anew at the
+  # second): the cameras take a few frames each.
   actions = np.random.RandomState(0).uniform(spec.minimum, spec.maximum,
                                              size=(300,) + spec.shape)
   for i, action in enumerate(actions):
     if i == 150:
       expected, actual = reference.reset(), lean.reset()
+      assert type(reference._observation_updater) is composer_updater.Updater  # pylint: disable=protected-access
     else:
       expected, actual = reference.step(action), lean.step(action)
     assert expected.step_type == actual.step_type
