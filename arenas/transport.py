@@ -61,6 +61,10 @@ class WorldLayout:
   payload_mass_kg: object = None  # None: the default mass of the shape drawn.
   payload_friction: object = 0.9
   payload_yaw_rad: object = 0.0
+  # A window instead of a slit: the heights of its bottom (a sill's top)
+  # and its top (a lintel's underside); both None for a slit.
+  window_bottom_m: object = None
+  window_top_m: object = None
 
   def draw(self, random_state):
     """Every field evaluated once, each from a stream of its own.
@@ -140,10 +144,13 @@ def random_layout(shape):
 
 
 class TransportArena(composer.Arena):
-  """A closed hall cut in two by a barrier with one corridor through it.
+  """A closed hall cut in two by a barrier with one opening through it.
+
+  The opening is a slit (floor to ceiling) or, if the layout gives its
+  heights, a window.
 
   Assembled from pieces (`arenas.pieces`): a floor, the room's walls and
-  ceiling, the drop zone, a one-slit barrier and the pickup pad. What a
+  ceiling, the drop zone, the barrier and the pickup pad. What a
   task may rely on is what any transport arena promises: `floor_geoms`,
   `barrier_walls`, `openings` (in the order they are to be passed),
   `drop_zone`, `pickup_pad` and `nominal_pickup_xy_m`.
@@ -163,6 +170,10 @@ class TransportArena(composer.Arena):
       name: the MJCF model's name.
     """
     super()._build(name=name)
+    if (layout.window_bottom_m is None) != (layout.window_top_m is None):
+      raise ValueError(
+          f'window_bottom_m={layout.window_bottom_m!r} and window_top_m='
+          f'{layout.window_top_m!r}: give both (a window) or neither (a slit)')
     self._layout = layout
     root = self._mjcf_root
     root.visual.headlight.ambient = (0.4, 0.4, 0.4)
@@ -201,7 +212,8 @@ class TransportArena(composer.Arena):
     root.worldbody.add('camera', name='overview', pos=(-1.3, -2.7, 3.0),
                        xyaxes=(0.555, -0.832, 0, 0.372, 0.248, 0.895),
                        fovy=60)
-    self._barrier = pieces.Barrier(kinds=('slit',),
+    kind = 'slit' if layout.window_top_m is None else 'window'
+    self._barrier = pieces.Barrier(kinds=(kind,),
                                    half_width_m=ARENA_HALF_WIDTH_M,
                                    height_m=BARRIER_HEIGHT_M)
     self._pickup_pad = pieces.PickupPad()
@@ -218,8 +230,9 @@ class TransportArena(composer.Arena):
     """Rewrites the geometry for a layout of plain numbers."""
     self._barrier.set_geometry(
         drawn.corridor_x_m, drawn.corridor_length_m,
-        ((drawn.corridor_centre_y_m, drawn.corridor_width_m, 0.0,
-          BARRIER_HEIGHT_M),))
+        ((drawn.corridor_centre_y_m, drawn.corridor_width_m,
+          drawn.window_bottom_m or 0.0,
+          drawn.window_top_m or BARRIER_HEIGHT_M),))
     self._drop_zone.set_position((drawn.drop_x_m, drawn.drop_y_m))
     self._pickup_pad.set_position((drawn.pickup_x_m, drawn.pickup_y_m))
     self._current = drawn

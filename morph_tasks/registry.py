@@ -13,6 +13,7 @@ import numbers
 
 import numpy as np
 from dm_control import composer
+from dm_control.composer.variation import distributions
 from dm_control.utils import containers
 
 from arenas.transport import PAPER_LAYOUT, TransportArena, random_layout
@@ -51,6 +52,11 @@ class _Range:
 # scouting circle, 0.1 m and 0.05 m).
 GRASP_ENVELOPE_MARGIN_M = 0.03
 BARRIER_CLEARANCE_M = 0.15
+# Paper, Table I: the nominal flight height, at which a window is passed.
+FLIGHT_HEIGHT_M = 1.5
+# A window clears the carrying vehicle by this much above and below: the
+# paper's altitude overshoot (Table II: 0.09 m at most) and tilt, with room.
+WINDOW_CLEARANCE_M = 0.15
 
 
 @functools.lru_cache(maxsize=4)
@@ -87,6 +93,22 @@ class VehicleLimits:
         payload_extent_m / 2 + GRASP_ENVELOPE_MARGIN_M
         + calibration.tip_radius_m)
     return calibration.reach_at(theta) + BARRIER_CLEARANCE_M
+
+  def window_bounds_m(self, payload_height_m):
+    """(highest bottom, lowest top) of a window passed at flight height (m).
+
+    Below the hub hang the members, at most their deepest on the closing
+    curve, and under them at worst the whole payload (`payload_height_m`
+    as it lies: a box's edge, a lying cylinder's or a sphere's diameter,
+    the size); above it stand the
+    rotors, a rotor's radius over their plane at worst (tilted).
+    """
+    calibration, geometry = _calibration(self.geometry), self.geometry
+    below = (float(np.max(calibration.closing_tip_depth_m))
+             + calibration.tip_radius_m + payload_height_m)
+    above = geometry.rotor_height_m + geometry.rotor_radius_m
+    return (FLIGHT_HEIGHT_M - below - WINDOW_CLEARANCE_M,
+            FLIGHT_HEIGHT_M + above + WINDOW_CLEARANCE_M)
 
   def override_ranges(self):
     """Override name -> (layout fields, allowed range of each component)."""
@@ -198,7 +220,9 @@ def apply_overrides(layout, **overrides):
 
 
 def _check_consistent(layout):
-  """Cross-checks: pickup before the barrier, drop zone after it."""
+  """Cross-checks: pickup before the barrier, drop zone after it, and a
+  window (if any) that every draw lets the carrying vehicle through."""
+  _check_window(layout)
   pickup_hi = value_bounds(layout.pickup_x_m)[1]
   entrance_lo, entrance_hi = value_bounds(layout.corridor_x_m)
   exit_hi = entrance_hi + value_bounds(layout.corridor_length_m)[1]
@@ -217,6 +241,23 @@ def _check_consistent(layout):
 
 _TASKS = containers.TaggedTasks()
 add = _TASKS.add
+
+
+def _check_window(layout):
+  if layout.window_bottom_m is None and layout.window_top_m is None:
+    return
+  if layout.window_bottom_m is None or layout.window_top_m is None:
+    raise ValueError('a window needs both window_bottom_m and window_top_m')
+  bottom_hi = value_bounds(layout.window_bottom_m)[1]
+  top_lo = value_bounds(layout.window_top_m)[0]
+  highest_bottom, lowest_top = LIMITS.window_bounds_m(
+      value_bounds(layout.payload_size_m)[1])
+  if bottom_hi > highest_bottom or top_lo < lowest_top:
+    raise ValueError(
+        f'the window (bottom up to {bottom_hi:.2f} m, top from {top_lo:.2f} '
+        f'm) cannot always be passed at the flight height of '
+        f'{FLIGHT_HEIGHT_M} m with this payload: its bottom must be at most '
+        f'{highest_bottom:.3f} m and its top at least {lowest_top:.3f} m')
 
 
 def _paper_layout(shape):
@@ -258,6 +299,22 @@ def random_sphere():
 @add('procedural', 'any')
 def random_any():
   return random_layout(None)
+
+
+@add('window')
+def window_box():
+  """The paper's box world with a window: a sill and a lintel (fixed)."""
+  return dataclasses.replace(_paper_layout('box'), window_bottom_m=0.3,
+                             window_top_m=1.85)
+
+
+@add('window')
+def window_any():
+  """A procedural world whose opening is a window of drawn heights."""
+  u = distributions.Uniform
+  return dataclasses.replace(random_layout(None),
+                             window_bottom_m=u(0.1, 0.3),
+                             window_top_m=u(1.8, 2.3))
 
 
 ALL = tuple(_TASKS)

@@ -1,5 +1,7 @@
 """Arena pieces, and the transport task handed its parts."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from dm_control import composer
@@ -10,7 +12,9 @@ from arenas.transport import PAPER_LAYOUT
 from arenas.transport import TransportArena
 from entities.payloads import Payload
 from entities.quadcopter import MorphingQuadcopter
+import morph_tasks
 from morph_tasks import environment
+from morph_tasks import registry
 from morph_tasks.transport import Transport
 from tests import test_judging
 
@@ -179,3 +183,43 @@ class TestTaskOfParts:
     assert timestep.last()
     assert env.task.progress.failure_reason == 'bypassed_passage'
     assert not env.task.progress.through_passage
+
+
+class TestWindow:
+
+  def test_the_window_world_has_a_sill_and_a_lintel(self):
+    env = morph_tasks.load('window_box', seed=0)
+    env.reset()
+    arena = env.task.arena
+    opening, = arena.openings
+    assert (opening.kind, opening.bottom_m, opening.top_m) == (
+        'window', 0.3, 1.85)
+    lo, hi = _extents(env.physics, arena.barrier_walls)
+    lintel, sill = 2, 3
+    np.testing.assert_allclose([lo[lintel, 2], hi[lintel, 2]],
+                               [1.85, arena.barrier.height_m])
+    np.testing.assert_allclose([lo[sill, 2], hi[sill, 2]], [0.0, 0.3])
+    np.testing.assert_allclose(
+        [lo[sill, 1], hi[sill, 1]], opening.y_range_m)
+
+  def test_procedural_windows_are_drawn_within_their_ranges(self):
+    env = morph_tasks.load('window_any', seed=3)
+    tops = set()
+    for _ in range(3):
+      env.reset()
+      opening, = env.task.arena.openings
+      assert 0.1 <= opening.bottom_m <= 0.3 and 1.8 <= opening.top_m <= 2.3
+      tops.add(opening.top_m)
+    assert len(tops) == 3
+
+  @pytest.mark.parametrize('change', [dict(window_bottom_m=0.5),
+                                      dict(window_top_m=1.6)])
+  def test_a_window_too_small_to_pass_is_refused(self, change):
+    layout = dataclasses.replace(registry.layout_for('window_box'), **change)
+    with pytest.raises(ValueError, match='cannot always be passed'):
+      registry.apply_overrides(layout)
+
+  def test_a_window_needs_both_heights(self):
+    layout = dataclasses.replace(PAPER_LAYOUT, window_top_m=2.0)
+    with pytest.raises(ValueError, match='give both'):
+      TransportArena(layout=layout)
