@@ -314,58 +314,26 @@ class DataSheet:
   drop_zone_marker_radii_m: object
 
 
-@dataclasses.dataclass(frozen=True)
-class DrawnConditions:
-  """One episode's conditions: every range drawn to a number.
-
-  `seed` seeds the episode's noise and gust streams (wind, sensor noise,
-  per-rotor spread, scene), each derived from it and a name of its own.
-  """
-  seed: int
-  rotor_time_constant_s: float
-  rotor_thrust_spread_frac: float
-  rotor_thrust_noise_frac: float
-  air_density_kg_m3: float
-  air_viscosity_pa_s: float
-  rotor_drag_n_per_m_s: float
-  ground_effect: bool
-  wind_mean_speed_m_s: float
-  wind_gust_sigma_m_s: float
-  wind_gust_time_constant_s: float
-  position_noise_m: float
-  position_bias_m: float
-  position_bias_time_constant_s: float
-  velocity_noise_m_s: float
-  attitude_noise_deg: float
-  pose_latency_s: float
-  gyro_noise_density_rad_s_rthz: float
-  gyro_bias_rad_s: float
-  accel_noise_density_m_s2_rthz: float
-  accel_bias_m_s2: float
-  tip_force_noise_n: float
-  tip_force_resolution_n: float
-  tendon_encoder_resolution_rad: float
-  down_camera_hz: float
-  front_camera_hz: float
-  camera_noise_sigma_levels: float
-  camera_exposure_drift_frac: float
-  camera_white_balance_drift_frac: float
-  camera_latency_s: float
-  depth_noise_m_per_m2: float
-  scene_variety: bool
-  max_distractors: int
-  drop_zone_brief_error_m: float
-  mass_error_frac: float
-  inertia_error_frac: float
-  com_offset_m: float
-  camera_mount_angle_error_deg: float
-  camera_mount_offset_m: float
-  payload_rolling_friction_m: float
-  payload_torsional_friction_m: float
+class _DrawnStreams:
+  """What a `DrawnConditions` adds to its fields."""
 
   def stream(self, name):
     """A random state of its own for one effect of this episode."""
     return np.random.RandomState([self.seed, zlib.crc32(name.encode())])
+
+
+DrawnConditions = dataclasses.make_dataclass(
+    'DrawnConditions',
+    [('seed', int)] + [(f.name, f.type) for f in dataclasses.fields(Conditions)],
+    bases=(_DrawnStreams,), frozen=True)
+DrawnConditions.__module__ = __name__  # So that it pickles, as a class would.
+DrawnConditions.__doc__ = """One episode's conditions: every range drawn to a number.
+
+Its fields are `Conditions`' (derived from it, so the two keep the same
+ones) and `seed`, which seeds the episode's noise and gust streams (wind,
+sensor noise, per-rotor spread, scene), each from it and a name of its own:
+`stream(name)`.
+"""
 
 
 def resolve(conditions):
