@@ -14,34 +14,13 @@ import pytest
 import morph_tasks
 from agents import control
 from agents import estimation
-
-GRAVITY_M_S2 = control.GRAVITY_M_S2
-HOVER_HEIGHT_M = 1.0
-_OBS = 'quadcopter/'
-
-
-@pytest.fixture(scope='module')
-def env():
-  env = morph_tasks.load('paper_box', seed=0)
-  # Flight needs no images; rendering them would dominate the run time.
-  for obs in env.task.vehicle.observables.vision:
-    obs.enabled = False
-  return env
-
-
-def _minimum_jerk(start, end, t0_s, duration_s):
-  start, end = np.asarray(start, float), np.asarray(end, float)
-
-  def reference(t_s):
-    s = float(np.clip((t_s - t0_s) / duration_s, 0.0, 1.0))
-    delta = end - start
-    position = start + delta * (10 * s**3 - 15 * s**4 + 6 * s**5)
-    velocity = delta * (30 * s**2 - 60 * s**3 + 30 * s**4) / duration_s
-    acceleration = delta * (60 * s - 180 * s**2 + 120 * s**3) / duration_s**2
-    return control.Reference(position, velocity, acceleration)
-
-  return reference
-
+# The flight test bench of the controller's tests: paper_box without images
+# (the `env` fixture) and a minimum-jerk reference.
+from tests.test_control import _OBS
+from tests.test_control import GRAVITY_M_S2
+from tests.test_control import HOVER_HEIGHT_M
+from tests.test_control import _minimum_jerk
+from tests.test_control import env  # pylint: disable=unused-import
 
 
 def _fly_estimated(env, reference, duration_s, side_force_n, force_on_s,

@@ -347,7 +347,7 @@ def test_mass_error_keeps_the_centre_of_mass_right():
   model, data = physics.model, physics.data
   root = int(physics.bind(env.task.vehicle.body).element_id)
   ids = [b for b in range(model.nbody) if b == root
-         or _descends(model, b, root)]
+         or quadcopter._is_descendant(model, b, root)]
   masses = model.body_mass[ids]
   assert abs(masses.sum() / env.task.calibration.mass_kg - 1) > 1e-3
   mujoco.mj_forward(model.ptr, data.ptr)
@@ -355,10 +355,3 @@ def test_mass_error_keeps_the_centre_of_mass_right():
   np.testing.assert_allclose(data.subtree_com[root], expected, atol=1e-9)
   assert model.body_subtreemass[root] == pytest.approx(masses.sum())
 
-
-def _descends(model, body, ancestor):
-  while body > 0:
-    body = model.body_parentid[body]
-    if body == ancestor:
-      return True
-  return False
