@@ -1,26 +1,19 @@
-"""The planner's payload handling: grasp, lift, release, settle, refusal.
+"""The planner's payload handling: grasp, lift, refusal.
 
 A mixin of `planner.MissionPlanner` (it shares the planner's state and
 helpers), kept apart so that the flight phases and the handling of the
-payload each read on their own.
-
-The release looks for the drop zone's marker first when the brief gives the
-zone only roughly (from beside it, from either side in turn, else the
-brief's centre).
+payload each read on their own; the release and the settle check are in
+`placement.py`.
 
 The grasp holds or the planner knows it failed: the lift starts with a
 trial lift of 2 cm, held while the tip forces and the thrust confirm the
 load; a grip that slips, then or on the way up, is set down and tried again,
-a bounded number of times, then refused. The release is low and slow, and the down camera must see the
-payload at rest inside the zone before the exit; one that rolled out is
-picked up and placed again (bounded). A refusal sets a held payload down,
-rises clear of it, and lands on the open members away from it.
+a bounded number of times, then refused. A refusal sets a held payload
+down, rises clear of it, and lands on the open members away from it.
 
 Near the barrier the members never open fully: the open fraction of the
 grasp keeps their reach (from the vehicle's closing curve) clear of it.
 """
-
-import dataclasses
 
 import numpy as np
 
@@ -116,129 +109,6 @@ class PayloadHandling:
     down[2] = self._grasp_height_m()
     self._next_stage(self._vertical(start, down, time_s))
     self._stage = 2
-
-  def _look_for_marker(self, time_s):
-    """From beside the zone: the carried payload hides the floor below."""
-    side = 1.0 if self._marker_looks % 2 == 0 else -1.0
-    look = np.array([self._brief.drop_xy_m[0],
-                     self._brief.drop_xy_m[1]
-                     + side * self._p.marker_look_offset_m,
-                     self._p.flight_height_m])
-    self.beliefs.marker_track.reset()
-    self._looking_for_marker = True
-    self._look_started_s = None
-    self._enter('release', time_s,
-                self._move(self._end_state(), look, time_s, carrying=True))
-
-  def _release_over(self, time_s, target_xy_m, source):
-    self.drop_target_xy_m = np.asarray(target_xy_m, float)
-    self.drop_source = source
-    self._looking_for_marker = False
-    over = np.array([*self.drop_target_xy_m, self._p.flight_height_m])
-    self._enter('release', time_s,
-                self._move(self._end_state(), over, time_s, carrying=True))
-
-  def _step_marker_look(self, time_s):
-    p = self._p
-    if not self._finished(time_s, settle_s=0.3):
-      return
-    if self._look_started_s is None:
-      # Frames from the way here count too: each is placed with the pose
-      # it was taken from.
-      self._look_started_s = time_s
-    marker_xy = self.beliefs.known_marker_xy_m()
-    if marker_xy is not None:
-      self._release_over(time_s, marker_xy, 'marker')
-    elif time_s - self._look_started_s > p.marker_max_wait_s:
-      self._marker_looks += 1
-      if self._marker_looks < 2:
-        self._look_for_marker(time_s)  # From the other side.
-      else:
-        # Not seen from either side: the brief's centre is the best known.
-        self._release_over(time_s, self._brief.drop_xy_m, 'brief')
-
-  def _step_release(self, time_s, tip_forces_n):
-    """Over the zone, down until the payload nearly touches, then open.
-
-    Low (the payload a clearance above the floor) and slow: the vehicle at
-    rest before the members open, over `release_time_s` of the grasp.
-    """
-    del tip_forces_n
-    if self._stage < 2 and self.grasp.status == 'slipped':
-      self._abort(time_s, 'payload_lost')
-    elif self._looking_for_marker:
-      self._step_marker_look(time_s)
-    elif self._stage == 0 and self._finished(time_s, settle_s=0.3):
-      down = np.array([*self.drop_target_xy_m, self._grasp_height_m()
-                       + self._p.release_clearance_m])
-      self._next_stage(self._vertical(self._end_state(), down, time_s))
-    elif self._stage == 1 and self._finished(time_s, settle_s=0.4):
-      self.grasp.release(time_s)
-      self.placements += 1
-      self._next_stage(trajectory.Hold(self._end_state(), time_s))
-    elif self._stage == 2 and self._finished(time_s,
-                                             settle_s=self._p.release_open_s):
-      up = self._end_state().position.copy()
-      up[2] = self._p.alignment_height_m
-      self.beliefs.payload_track.reset()
-      self._look_started_s = None
-      self._settle_looks = 0
-      self._enter('settle', time_s,
-                  self._vertical(self._end_state(), up, time_s))
-
-  def _step_settle(self, time_s, tip_forces_n):
-    """From above, the payload must be seen at rest inside the zone.
-
-    The members, part way closed, hide four narrow sectors of the floor
-    below: not seen in time, it is looked for again turned by 45 degrees.
-    """
-    del tip_forces_n
-    if not self._finished(time_s):
-      return
-    if self._look_started_s is None:
-      # Judged by frames from this hover only: still over their span.
-      self._look_started_s = time_s
-      self.beliefs.payload_track.reset()
-    resting = self._resting_payload()
-    if resting is None:
-      if time_s - self._look_started_s > self._p.settle_look_s:
-        self._settle_looks += 1
-        if self._settle_looks >= 2:
-          self._abort(time_s, 'payload_not_at_rest_in_zone')
-          return
-        here = self._end_state()
-        self._look_started_s = None
-        self._enter('settle', time_s, self._move(
-            here, here.position, time_s, yaw_rad=here.yaw_rad + np.pi / 4))
-      return
-    offset_m = np.hypot(*(np.asarray(resting.position_xy_m)
-                          - self.drop_target_xy_m))
-    if offset_m <= self._p.drop_zone_radius_m - self._p.drop_zone_margin_m:
-      # Up and away in one move: from here the tips clear the payload.
-      away = self._end_state().position + np.array(
-          [self._p.exit_distance_m, 0.0, 0.0])
-      away[2] = self._p.flight_height_m
-      self._enter('exit', time_s, self._move(self._end_state(), away, time_s))
-    elif (self.placements >= self._p.max_placements
-          or offset_m > self._p.max_replace_distance_m):
-      self._abort(time_s, 'payload_outside_zone')
-    else:  # It rolled out: pick it up and place it again.
-      self._placing_again = True
-      self.payload = resting  # Followed from here on.
-      self._align(time_s, resting, self._end_state())
-
-  def _resting_payload(self):
-    """The payload, if enough frames agree on where it lies (it lies still)
-    to within half the zone's margin; None otherwise."""
-    fused, agreeing = self.beliefs.payload_track.fused()
-    if fused is None or fused.frames < self._p.settle_detections:
-      return None
-    sigma_m = float(max(fused.sigma[:2]))
-    if sigma_m > self._p.drop_zone_margin_m / 2:
-      return None
-    return dataclasses.replace(agreeing[-1],
-                               position_xy_m=np.asarray(fused.value[:2]),
-                               position_sigma_m=sigma_m)
 
   def _step_landing(self, time_s, tip_forces_n):
     """Set a held payload down (0) and open (1); up (2), clear of the

@@ -1,0 +1,111 @@
+"""The mission planner's parameters: heights, speeds, timings and limits.
+
+Apart from `planner.py` so that the phases read on their own; every wait's
+limit is here (see `planner.WAIT_REASONS`).
+"""
+
+import dataclasses
+
+import numpy as np
+
+
+@dataclasses.dataclass(frozen=True)
+class PlannerParameters:
+  """Heights, speeds and timings of the mission, in one place."""
+  # Paper, Table I: nominal flight height.
+  flight_height_m: float = 1.5
+  alignment_height_m: float = 1.2
+  max_speed_m_s: float = 1.0
+  max_accel_m_s2: float = 1.0
+  max_vertical_speed_m_s: float = 0.6
+  max_vertical_accel_m_s2: float = 0.8
+  carry_speed_m_s: float = 0.8
+  carry_accel_m_s2: float = 0.6
+  # The scouting circle of the paper, r_s and w_s.
+  scouting_radius_m: float = 0.3
+  min_scouting_radius_m: float = 0.05
+  # Keep the open members this far from the barrier while scouting.
+  barrier_clearance_m: float = 0.1
+  survey_back_off_m: float = 0.6
+  scouting_omega_rad_s: float = 2 * np.pi / 5.0
+  scouting_min_time_s: float = 2.0
+  scouting_max_turns: float = 1.5
+  # Circles flown (the first and re-surveys) before giving up on the payload.
+  max_surveys: int = 2
+  # How well a payload must be known, over how many agreeing frames: to
+  # leave the circle, and then, from above it, to descend.
+  localized_detections: int = 4
+  localized_sigma_m: float = 0.01
+  localized_width_sigma_frac: float = 0.04
+  localized_shape_agreement: float = 0.75
+  alignment_settle_s: float = 0.8
+  # Waiting over the payload for that: at most this long, then a look from
+  # lower (depth noise falls with the square of range), then a re-survey.
+  alignment_max_wait_s: float = 4.0
+  alignment_looks: int = 2
+  look_lower_by_m: float = 0.2
+  payload_window: int = 6
+  passage_view_distance_m: float = 1.2
+  # A view this close to the centre line is as good as on it: closer than
+  # the pose estimate's drift between two views (5 cm in harsh conditions),
+  # so it does not chase its own estimate.
+  passage_view_tolerance_m: float = 0.05
+  passage_search_back_off_m: float = 0.5
+  passage_settle_s: float = 0.8
+  passage_detections: int = 3
+  passage_sigma_m: float = 0.01
+  # Waiting for the passage: at most this long per look, and this many
+  # looks (each from a little nearer), then a refusal.
+  passage_max_wait_s: float = 8.0
+  passage_looks: int = 3
+  passage_look_closer_m: float = 0.2
+  passage_window: int = 8
+  # The passage is taken as narrower than seen by this many of its sigmas.
+  passage_width_sigmas: float = 1.0
+  # The drop zone's marker, looked for from beside the zone (the carried
+  # payload hides the floor below), from either side in turn.
+  marker_look_offset_m: float = 0.6
+  marker_detections: int = 2
+  marker_sigma_m: float = 0.02
+  marker_max_wait_s: float = 3.0
+  # The tips meet the payload this fraction of its height above the floor:
+  # below the middle, so the members cage it from underneath.
+  contact_height_fraction: float = 0.35
+  release_clearance_m: float = 0.02
+  release_open_s: float = 0.8
+  exit_distance_m: float = 1.0
+  max_grasp_attempts: int = 3
+  # The trial lift raises the payload this little (a drop from there is a
+  # set-down, and the task counts a payload as lifted from 5 cm) and holds
+  # `carry_check_s` while the tips and the thrust confirm the load.
+  trial_lift_m: float = 0.02
+  carry_check_s: float = 1.0
+  # The altitude loop must carry at least this much beyond the bare
+  # vehicle; a lighter load cannot be told from its wander.
+  min_carried_mass_kg: float = 0.08
+  # The zone marker's radius (the brief's standard zone), less a margin for
+  # the down camera's error: a payload seen beyond it is placed again.
+  drop_zone_radius_m: float = 0.3
+  drop_zone_margin_m: float = 0.05
+  max_placements: int = 2
+  # Looking for it at rest after the release: this many agreeing frames,
+  # at most this long per look, two looks.
+  settle_detections: int = 3
+  settle_look_s: float = 3.0
+  # Farther than this from the zone it may lie near the barrier, which the
+  # cameras do not see from here: it is not fetched.
+  max_replace_distance_m: float = 1.0
+  # How long (s) a phase may wait, once its motion has ended, for what it
+  # waits for: longer than the phase's own waits before it looks again
+  # (alignment_max_wait_s, passage_max_wait_s, marker_max_wait_s); the
+  # others wait for nothing but settle times shorter than
+  # `phase_wait_limit_s`.
+  alignment_wait_limit_s: float = 6.0
+  grasp_wait_limit_s: float = 8.0
+  transport_wait_limit_s: float = 10.0
+  release_wait_limit_s: float = 6.0
+  settle_wait_limit_s: float = 6.0
+  phase_wait_limit_s: float = 3.0
+  max_payload_width_m: float = 0.30  # Wider than this: too big for the cage.
+  landing_offset_m: float = 0.9  # Land this far short of the payload.
+  landed_height_margin_m: float = 0.03
