@@ -1,16 +1,16 @@
-"""The --video camera keeps the vehicle in view through the passage.
+"""The --video camera keeps the vehicle in view through every passage.
 
-The vehicle is placed (kinematically, no flight) inside the paper's passage
-near its entrance, in the middle and near its exit, and at the drop zone
-behind it; the segmentation of the video's main view must hold about as
-much of the vehicle there as in the open, where a fixed view from the side
+The vehicle is placed (kinematically, no flight) inside each opening of
+every fixed task, near its entrance, in the middle and near its exit, and at
+the drop zone; the segmentation of the video's main view must hold about
+as much of the vehicle there as in the open, and its colour frame must not
+be the barrier's blue, where the same view with the barriers drawn whole
 sees only the barrier.
 """
 
 import mujoco
 import numpy as np
 import pytest
-from dm_control.mujoco import engine
 
 from morph_tasks import registry
 from morph_tasks.apps import video
@@ -23,25 +23,32 @@ HIDDEN_FRACTION = 0.1
 # Inside the passage by this much (its length is 0.8 m): nearer its ends a
 # view from the side still sees the vehicle through the open end.
 INSIDE_M = 0.25
+# A frame is the barrier's when more than this share of it is barrier blue.
+WALL_DOMINATED_FRACTION = 0.5
+FIXED_TASKS = tuple(name for name in registry.ALL
+                    if name not in registry.names_for('procedural'))
+
+
+def _load(name):
+  env = registry.load(name, seed=0)
+  env.reset()
+  return env
 
 
 @pytest.fixture(scope='module')
 def env():
-  env = registry.load('paper_box', seed=0)
-  env.reset()
+  env = _load('paper_box')
   yield env
   env.close()
 
 
-def _place(env, x_m):
-  """The vehicle at (x_m, 0, flight height), members closed as to pass."""
+def _place(env, x_m, y_m=0.0, z_m=FLIGHT_HEIGHT_M):
+  """The vehicle at (x_m, y_m, z_m), members closed as to pass."""
   vehicle, physics = env.task.vehicle, env.physics
-  vehicle.set_pose(physics, position=(x_m, 0.0, FLIGHT_HEIGHT_M))
+  vehicle.set_pose(physics, position=(x_m, y_m, z_m))
   joints = physics.bind(vehicle.joints)
   joints.qpos = joints.range[:, 1]
   physics.forward()
-  tips_y = physics.bind(vehicle.tip_points).xpos[:, 1]
-  assert np.all(np.abs(tips_y) < env.task.arena.openings[0].width_m / 2)
   return physics.bind(vehicle.body).xpos.copy()
 
 
@@ -51,50 +58,72 @@ def _vehicle_pixels(segmentation, vehicle_geom_ids):
                               & (types == int(mujoco.mjtObj.mjOBJ_GEOM))))
 
 
-def _side_view(env, hub):
-  """The video's main view as it is away from the barrier: from the side."""
-  camera = engine.MovableCamera(env.physics, 360, 480)
-  camera.set_pose(hub - (0.0, 0.0, video.LOOKAT_DROP_M), video.DISTANCE_M,
-                  video.SIDE_ANGLES_DEG[0], video.ELEVATION_DEG)
-  return camera.render(segmentation=True)
+def _wall_blue_fraction(image):
+  """Share of pixels of the barrier's blue (pieces.BARRIER_RGBA, lit)."""
+  r, g, b = (image[..., i].astype(float) for i in range(3))
+  return float(np.mean((b > 100) & (b > 1.8 * r) & (b > 1.5 * g)))
 
 
-@pytest.fixture(scope='module')
-def open_view_pixels(env):
-  """Vehicle pixels of the video's view far from the barrier: the norm."""
-  hub = _place(env, env.task.world.pickup_x_m)
-  camera = video.MissionVideo(env)
-  seen = camera.render_main(hub, np.zeros(3), 0.0, segmentation=True)
-  assert camera.azimuth_deg == video.SIDE_ANGLES_DEG[0]  # From the side.
-  return _vehicle_pixels(seen, camera.vehicle_geom_ids)
+def _passage_points(env):
+  """(label, hub x, y, z) inside each opening, and at the drop zone."""
+  points = []
+  for i, opening in enumerate(env.task.arena.openings):
+    z_m = min(max(FLIGHT_HEIGHT_M, opening.bottom_m + 0.7),
+              opening.top_m - 0.3)
+    for where, x_m in (
+        ('entrance', opening.entrance_x_m + INSIDE_M),
+        ('middle', (opening.entrance_x_m + opening.exit_x_m) / 2),
+        ('exit', opening.exit_x_m - INSIDE_M)):
+      points.append((f'opening {i} {where}', x_m, opening.centre_y_m, z_m))
+  drop_x_m, drop_y_m = env.task.arena.drop_zone.xy_m
+  points.append(('drop', drop_x_m, drop_y_m, FLIGHT_HEIGHT_M))
+  return points
 
 
-@pytest.mark.parametrize('where', ['entrance', 'middle', 'exit', 'drop'])
-def test_the_vehicle_is_in_view_through_the_passage(env, open_view_pixels,
-                                                    where):
-  corridor = env.task.arena.barrier
-  x_m = dict(entrance=corridor.entrance_x_m + INSIDE_M,
-             middle=(corridor.entrance_x_m + corridor.exit_x_m) / 2,
-             exit=corridor.exit_x_m - INSIDE_M,
-             drop=env.task.world.drop_x_m)[where]
-  hub = _place(env, x_m)
-  camera = video.MissionVideo(env)
-  seen = camera.render_main(hub, np.zeros(3), 0.0, segmentation=True)
-  assert (_vehicle_pixels(seen, camera.vehicle_geom_ids)
-          >= IN_VIEW_FRACTION * open_view_pixels)
-  if where in ('middle', 'exit'):
-    # The check can fail: a fixed view from the side sees the barrier.
-    hidden = _side_view(env, hub)
+@pytest.mark.parametrize('name', FIXED_TASKS)
+def test_the_vehicle_is_in_view_through_every_passage(name):
+  env = _load(name)
+  camera = video.MissionVideo(env, shadows=False)
+  pickup_x_m, pickup_y_m = env.task.arena.pickup_pad.xy_m
+  in_open = _vehicle_pixels(
+      camera.render_main(_place(env, pickup_x_m, pickup_y_m),
+                         segmentation=True), camera.vehicle_geom_ids)
+  assert in_open > 1000
+  for label, x_m, y_m, z_m in _passage_points(env):
+    hub = _place(env, x_m, y_m, z_m)
+    seen = _vehicle_pixels(camera.render_main(hub, segmentation=True),
+                           camera.vehicle_geom_ids)
+    assert seen >= IN_VIEW_FRACTION * in_open, (name, label, seen, in_open)
+    if 'middle' in label:
+      frame = camera.render_main(hub).copy()
+      assert _wall_blue_fraction(frame) < WALL_DOMINATED_FRACTION, (
+          name, label)
+  env.close()
+
+
+def test_the_checks_can_fail_with_the_barrier_drawn_whole(env):
+  """Uncut, the same view sees only the barrier in the passage."""
+  camera = video.MissionVideo(env, shadows=False)
+  in_open = _vehicle_pixels(
+      camera.render_main(_place(env, env.task.world.pickup_x_m),
+                         segmentation=True), camera.vehicle_geom_ids)
+  opening = env.task.arena.openings[0]
+  for x_m in ((opening.entrance_x_m + opening.exit_x_m) / 2,
+              opening.exit_x_m - INSIDE_M):
+    hub = _place(env, x_m)
+    hidden = camera.render_main(hub, segmentation=True, cut=False)
     assert (_vehicle_pixels(hidden, camera.vehicle_geom_ids)
-            < HIDDEN_FRACTION * open_view_pixels)
+            < HIDDEN_FRACTION * in_open)
+    whole = camera.render_main(hub, cut=False)
+    assert _wall_blue_fraction(whole) > WALL_DOMINATED_FRACTION
 
 
 def test_frames_carry_the_inset_and_the_overlay(env):
   hub = _place(env, env.task.world.pickup_x_m)
-  camera = video.MissionVideo(env)
+  camera = video.MissionVideo(env, shadows=False)
   frame = camera.frame(phase='approach')
   assert frame.shape == (360, 480, 3) and frame.dtype == np.uint8
-  plain = camera.render_main(hub, np.zeros(3), 0.0)
+  plain = camera.render_main(hub)
   height, width = camera.inset_size
   inset = (slice(video.INSET_MARGIN_PX, video.INSET_MARGIN_PX + height),
            slice(480 - video.INSET_MARGIN_PX - width,

@@ -1,14 +1,17 @@
 """Frames of a mission worth watching: the vehicle in view the whole way.
 
-A free camera looks at the vehicle from above and to the side. The barrier
-is tall and the opening narrow, so near it no view from the side sees in:
-there the camera swings round behind the vehicle, in line with the opening,
-choosing each frame the widest angle from which rays to each of the
-vehicle's parts meet nothing else first (`mujoco.mj_ray`, on the geom groups that
-are drawn). An overhead inset shows the whole arena with the vehicle
-ringed, and an overlay gives the mission time, the agent's phase and live
-numbers from the task's ground truth: speed, grip force, wall clearance.
-No camera is added to the model; nothing here changes the simulation.
+A free camera follows the vehicle from above and to the side. A barrier is
+tall and its openings narrow, so near one no view from outside sees in: the
+main view cuts the barriers away, as a section drawing does. Every solid
+part of a barrier (`arena.barrier_walls`, however many barriers there are)
+within `CUT_RANGE_M` of the vehicle is drawn solid only up to
+`CUT_BELOW_HUB_M` under the vehicle's hub and as a faint ghost above, so the
+opening's outline stays and the vehicle with its payload is seen threading
+it. An overhead inset shows the whole arena with the vehicle ringed, and an
+overlay gives the mission time, the agent's phase and live numbers from the
+task's ground truth: speed, grip force, wall clearance. The cut is made in
+the rendered scene only (`scene_callback`): no camera is added to the
+model, and nothing here changes the simulation.
 """
 
 import math
@@ -24,25 +27,20 @@ from dm_control.mujoco import engine
 from arenas.transport import ARENA_HALF_WIDTH_M
 from arenas.transport import ARENA_X_RANGE_M
 
-# The main view: distance and elevation (down) from the vehicle, and the
-# angles from straight behind (+x is the direction of travel) it may take,
-# widest first; 0 is in line with the opening.
+# The main view: distance and elevation (down) from the vehicle, and its
+# angle off straight behind (+x is the direction of travel).
 DISTANCE_M = 3.2
 ELEVATION_DEG = -28.0
-SIDE_ANGLES_DEG = (55.0, 45.0, 35.0, 25.0, 15.0, 8.0, 0.0)
-# The camera turns at most this fast, so cuts are sweeps.
-MAX_TURN_DEG_S = 120.0
-# Looking this far ahead along the vehicle's velocity, the camera starts
-# turning before the barrier would cut in.
-LOOKAHEAD_S = 1.0
+AZIMUTH_DEG = 55.0
 # The camera looks at a point this far below the hub, between the vehicle
 # and a payload in its cage.
 LOOKAT_DROP_M = 0.25
-# A ray that stops this short of its target point reached it (the point is
-# a geom's centre, inside the geom).
-RAY_SLACK_M = 1e-3
-# Geom groups MuJoCo draws by default (0-2); a ray ignores the rest.
-VISIBLE_GROUPS = np.array([1, 1, 1, 0, 0, 0], dtype=np.uint8)
+# The cut: barrier parts whose x-extent comes this near the hub are cut
+# this far below the hub (under the members' tips and a caged payload,
+# about 0.6 m down), and drawn above it with this opacity.
+CUT_RANGE_M = 1.5
+CUT_BELOW_HUB_M = 0.75
+GHOST_ALPHA = 0.12
 # The overhead inset: a fraction of the frame's width, over the arena's
 # centre from high enough to hold the whole arena.
 INSET_WIDTH_FRACTION = 0.34
@@ -60,19 +58,32 @@ class MissionVideo:
     width: frame width in pixels.
     arena_x_m: the arena's (low, high) x, for the inset's framing.
     arena_half_width_m: the arena's half width in y.
+    shadows: draw shadows (off saves rendering time, as in tests).
   """
 
   def __init__(self, env, height=360, width=480, arena_x_m=ARENA_X_RANGE_M,
-               arena_half_width_m=ARENA_HALF_WIDTH_M):
+               arena_half_width_m=ARENA_HALF_WIDTH_M, shadows=True):
     self._physics = env.physics
     self._task = env.task
     self._size = (height, width)
-    self._main = engine.MovableCamera(self._physics, height, width)
+    self._shadows = shadows
+    model = self._physics.model
+    self._cut_ids = frozenset(
+        int(self._physics.bind(geom).element_id)
+        for geom in self._task.arena.barrier_walls)
+    # Room for the ghost of every cut part besides what MuJoCo would draw.
+    max_geom = max(1000, 2 * model.ngeom + len(self._cut_ids))
+    self._main = engine.MovableCamera(self._physics, height, width,
+                                      max_geom=max_geom,
+                                      scene_callback=self._cut_barriers)
+    self._cut_height_m = None  # None: nothing cut (set per render).
+    self._segmenting = False
     inset_w = int(width * INSET_WIDTH_FRACTION) // 2 * 2
     inset_h = inset_w * 3 // 4 // 2 * 2
-    self._inset = engine.MovableCamera(self._physics, inset_h, inset_w)
+    self._inset = engine.MovableCamera(self._physics, inset_h, inset_w,
+                                       scene_callback=self._set_shadows)
     self._inset_size = (inset_h, inset_w)
-    fovy_rad = math.radians(float(self._physics.model.vis.global_.fovy))
+    fovy_rad = math.radians(float(model.vis.global_.fovy))
     self._inset_focal_px = inset_h / 2 / math.tan(fovy_rad / 2)
     # High enough that the arena's length fills the width or its width
     # the height, whichever needs more, with a little margin.
@@ -80,18 +91,12 @@ class MissionVideo:
     self._inset_centre = np.array([arena_x_m[0] + half_x_m, 0.0, 0.0])
     self._inset_distance_m = 1.05 * self._inset_focal_px * max(
         arena_half_width_m / (inset_h / 2), half_x_m / (inset_w / 2))
-    model = self._physics.model
     self._vehicle_geom_ids = frozenset(
         model.name2id(g.full_identifier, 'geom')
         for g in self._task.vehicle.mjcf_model.find_all('geom'))
     self._vehicle_body_id = int(
         self._physics.bind(self._task.vehicle.body).element_id)
-    self._payload_geom_id = int(
-        self._physics.bind(self._task.payload.geom).element_id)
-    self._vehicle_geom_id_array = np.array(sorted(self._vehicle_geom_ids))
-    self._azimuth_deg = self._turned_at_s = None
     self._last = None  # (time_s, hub) of the previous frame.
-    self._hit_geom = np.zeros(1, dtype=np.int32)
 
   @property
   def vehicle_geom_ids(self):
@@ -99,9 +104,9 @@ class MissionVideo:
     return self._vehicle_geom_ids
 
   @property
-  def azimuth_deg(self):
-    """The main camera's angle off straight behind, as last aimed."""
-    return self._azimuth_deg
+  def barrier_geom_ids(self):
+    """Ids of the barriers' solid geoms, the parts the main view cuts."""
+    return self._cut_ids
 
   @property
   def inset_size(self):
@@ -112,14 +117,27 @@ class MissionVideo:
     """The next frame (height, width, 3) uint8, with inset and overlay."""
     time_s, hub, velocity = self._state()
     # A copy the drawing can write to (renders come as flipped views).
-    image = np.ascontiguousarray(self.render_main(hub, velocity, time_s))
+    image = np.ascontiguousarray(self.render_main(hub))
     self._paste_inset(image, hub)
     self._draw_overlay(image, time_s, phase, velocity)
     return image
 
-  def render_main(self, hub, velocity, time_s, segmentation=False):
-    """The main view alone (segmentation: (objid, objtype) per pixel)."""
-    self._aim(hub, velocity, time_s)
+  def still(self):
+    """The main view alone at the vehicle as it is now (for figures)."""
+    return self.render_main(self._physics.data.xpos[self._vehicle_body_id])
+
+  def render_main(self, hub, segmentation=False, cut=True):
+    """The main view at `hub` (segmentation: (objid, objtype) per pixel).
+
+    `cut` False draws the barriers whole (for comparison). A segmentation
+    leaves the ghosts out: it says what the solid scene shows.
+    """
+    hub = np.asarray(hub, float)
+    self._cut_height_m = hub[2] - CUT_BELOW_HUB_M if cut else None
+    self._cut_x_m = hub[0]
+    self._segmenting = segmentation
+    self._main.set_pose(hub - np.array([0.0, 0.0, LOOKAT_DROP_M]),
+                        DISTANCE_M, AZIMUTH_DEG, ELEVATION_DEG)
     return self._main.render(segmentation=segmentation)
 
   def _state(self):
@@ -134,59 +152,60 @@ class MissionVideo:
     self._last = (time_s, hub)
     return time_s, hub, velocity
 
-  # -- The main camera ----------------------------------------------------------
+  # -- The cut ---------------------------------------------------------------
 
-  def _aim(self, hub, velocity, time_s):
-    targets = [hub, hub + LOOKAHEAD_S * velocity]
-    wanted = SIDE_ANGLES_DEG[-1]
-    for angle in SIDE_ANGLES_DEG:
-      if all(self._clear_from(self._camera_position(t, angle), t)
-             for t in targets):
-        wanted = angle
-        break
-    if self._azimuth_deg is None:
-      self._azimuth_deg, self._turned_at_s = wanted, time_s
-    step = MAX_TURN_DEG_S * max(0.0, time_s - self._turned_at_s)
-    self._azimuth_deg += float(np.clip(wanted - self._azimuth_deg, -step,
-                                       step))
-    self._turned_at_s = time_s
-    self._main.set_pose(self._lookat(hub), DISTANCE_M, self._azimuth_deg,
-                        ELEVATION_DEG)
+  def _set_shadows(self, physics, scene):
+    del physics  # Unused.
+    scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self._shadows
 
-  def _lookat(self, hub):
-    return hub - np.array([0.0, 0.0, LOOKAT_DROP_M])
+  def _cut_barriers(self, physics, scene):
+    """Cuts the barrier parts near the vehicle at `_cut_height_m`.
 
-  def _camera_position(self, hub, side_angle_deg):
-    """Where the camera sits for a view from `side_angle_deg` off behind.
-
-    MuJoCo's free camera sits `distance` back from its lookat along its
-    viewing direction (azimuth about +z from +x, elevation above level).
+    A part (an axis-aligned box) keeps its solid piece below the cut and,
+    unless segmenting, gets a ghost of the rest, drawn after the scene.
     """
-    azimuth, elevation = map(math.radians, (side_angle_deg, ELEVATION_DEG))
-    forward = np.array([math.cos(elevation) * math.cos(azimuth),
-                        math.cos(elevation) * math.sin(azimuth),
-                        math.sin(elevation)])
-    return self._lookat(hub) - DISTANCE_M * forward
-
-  def _clear_from(self, camera, hub):
-    """Whether rays from `camera` to the centres of the vehicle's geoms (as
-    if the vehicle's hub were at `hub`) meet the vehicle or its payload
-    before anything else."""
-    data = self._physics.data
-    offset = hub - data.xpos[self._vehicle_body_id]
-    for point in data.geom_xpos[self._vehicle_geom_id_array] + offset:
-      ray = point - camera
-      length = float(np.linalg.norm(ray))
-      distance = mujoco.mj_ray(self._physics.model.ptr, data.ptr, camera,
-                               ray / length, VISIBLE_GROUPS, 1, -1,
-                               self._hit_geom)
-      if distance < 0 or distance >= length - RAY_SLACK_M:
-        continue  # Nothing in between.
-      hit = int(self._hit_geom[0])
-      if hit in self._vehicle_geom_ids or hit == self._payload_geom_id:
+    self._set_shadows(physics, scene)
+    if self._cut_height_m is None:
+      return
+    cut_z, ghosts = self._cut_height_m, []
+    for i in range(scene.ngeom):
+      geom = scene.geoms[i]
+      if (geom.objtype != mujoco.mjtObj.mjOBJ_GEOM
+          or geom.objid not in self._cut_ids):
         continue
-      return False
-    return True
+      half = np.array(geom.size, float)
+      centre = np.array(geom.pos, float)
+      if abs(centre[0] - self._cut_x_m) > half[0] + CUT_RANGE_M:
+        continue
+      bottom, top = centre[2] - half[2], centre[2] + half[2]
+      if cut_z >= top:
+        continue
+      kept = max(0.0, cut_z - bottom)
+      ghost_bottom = bottom + kept
+      ghosts.append((geom, centre, half, ghost_bottom, top))
+      if kept > 0:
+        geom.size[2] = kept / 2
+        geom.pos[2] = bottom + kept / 2
+      else:  # Nothing solid left: hidden (its ghost stands for it).
+        geom.rgba[3] = 0.0
+        geom.transparent = 1
+    if self._segmenting:
+      return
+    for geom, centre, half, bottom, top in ghosts:
+      if scene.ngeom >= scene.maxgeom:
+        break
+      scene.ngeom += 1
+      ghost = scene.geoms[scene.ngeom - 1]
+      rgba = np.array(geom.rgba, np.float32)
+      rgba[3] = GHOST_ALPHA
+      mujoco.mjv_initGeom(
+          ghost, int(mujoco.mjtGeom.mjGEOM_BOX),
+          np.array([half[0], half[1], (top - bottom) / 2]),
+          np.array([centre[0], centre[1], (top + bottom) / 2]),
+          np.array(geom.mat, float).ravel(), rgba)
+      ghost.category = int(mujoco.mjtCatBit.mjCAT_DECOR)
+      ghost.transparent = 1  # Drawn after the solid scene, blended.
+      ghost.castshadow = 0
 
   # -- The inset and the overlay ---------------------------------------------
 
