@@ -50,8 +50,9 @@ def run_episode(env, agent, on_step=None, stage_frame_camera=None,
       `reference`, `phase`, `morph_command_rad`, `estimates`, `done` and
       `abort_reason` are used when present.
     on_step: optional callback(timestep, agent) after every step.
-    stage_frame_camera: if given, a camera name to render one frame at the
-      first step of each phase (for the paper's stage figure).
+    stage_frame_camera: if given, a camera name, or a callable returning an
+      image, for one frame of each phase, `STAGE_FRAME_DELAY_S` into it
+      (for the paper's stage figure).
     frame_size: (height, width) of those frames.
 
   Returns:
@@ -76,8 +77,9 @@ def run_episode(env, agent, on_step=None, stage_frame_camera=None,
       phase_start = (phase, time_s)
     if stage_frame_camera and phase is not None and phase not in frames and (
         time_s - phase_start[1] >= STAGE_FRAME_DELAY_S):
-      frames[phase] = env.physics.render(*frame_size,
-                                         camera_id=stage_frame_camera)
+      frames[phase] = (stage_frame_camera() if callable(stage_frame_camera)
+                       else env.physics.render(*frame_size,
+                                               camera_id=stage_frame_camera))
     if on_step is not None:
       on_step(timestep, agent)
     if timestep.last():

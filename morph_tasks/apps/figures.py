@@ -1,12 +1,16 @@
 """Figures and tables of missions, kept apart from the simulation.
 
-Each function takes finished `EpisodeResult`s (or their traces) and writes
-one file; nothing here touches the simulator.
+Each function takes finished `EpisodeResult`s (or their traces), with the
+arenas as `arena_sketch.ArenaSketch`es, and writes one file; nothing here
+touches the simulator.
 """
+
+import re
 
 import matplotlib
 
 matplotlib.use('Agg')
+from matplotlib import patches  # pylint: disable=g-import-not-at-top
 import matplotlib.pyplot as plt  # pylint: disable=g-import-not-at-top
 import numpy as np
 
@@ -90,13 +94,18 @@ def _column(trace, key):
   return np.asarray(trace[key], float)
 
 
-def plot_results_grid(results_by_shape, path):
-  """The paper's results figure: rows of tracking, morphing, footprint, X-Z path."""
-  shapes = list(results_by_shape)
-  fig, axes = plt.subplots(4, len(shapes), figsize=(4.2 * len(shapes), 12),
+def plot_results_grid(results_by_shape, sketches, path):
+  """The paper's results figure, a column per mission.
+
+  Rows: tracking, morphing, footprint, the X-Z path through every opening
+  and the overhead X-Y path. `sketches` holds each mission's
+  `ArenaSketch`, under the same keys as `results_by_shape`.
+  """
+  labels = list(results_by_shape)
+  fig, axes = plt.subplots(5, len(labels), figsize=(4.2 * len(labels), 15),
                            squeeze=False)
-  for column, shape in enumerate(shapes):
-    trace = results_by_shape[shape].trace
+  for column, label in enumerate(labels):
+    trace = results_by_shape[label].trace
     t = _column(trace, 'time_s')
     ax = axes[0, column]
     for axis, colour in (('x', 'C0'), ('y', 'C2'), ('z', 'C1')):
@@ -104,7 +113,7 @@ def plot_results_grid(results_by_shape, path):
               lw=1, label=f'{axis} ref')
       ax.plot(t, _column(trace, f'{axis}_m'), color=colour, lw=1.2,
               label=f'{axis}')
-    ax.set_title(f'{shape}: position tracking')
+    ax.set_title(f'{label}: position tracking')
     ax.set_xlabel('time (s)')
     ax.set_ylabel('position (m)')
     ax.legend(fontsize=7, ncol=3)
@@ -127,24 +136,116 @@ def plot_results_grid(results_by_shape, path):
     ax.set_title('grasp footprint A_g')
     ax.set_xlabel('time (s)')
     ax.set_ylabel('area (m^2)')
-    ax = axes[3, column]
-    ax.plot(_column(trace, 'reference_x_m'), _column(trace, 'reference_z_m'),
-            '--', color='k', lw=1, label='reference')
-    ax.plot(_column(trace, 'x_m'), _column(trace, 'z_m'), color='C0',
-            label='vehicle')
-    ax.plot(_column(trace, 'payload_x_m'), _column(trace, 'payload_z_m'),
-            color='C3', label='payload')
-    world = results_by_shape[shape].world
-    for edge in (world['corridor_x_m'],
-                 world['corridor_x_m'] + world['corridor_length_m']):
-      ax.axvline(edge, color='b', lw=0.8)
-    ax.set_title('X-Z path (blue: passage)')
-    ax.set_xlabel('x (m)')
-    ax.set_ylabel('z (m)')
-    ax.legend(fontsize=7)
+    draw_xz_path(axes[3, column], trace, sketches[label])
+    draw_xy_path(axes[4, column], trace, sketches[label])
   fig.tight_layout()
   files.atomic_write(path, lambda p: fig.savefig(p, dpi=90))
   plt.close(fig)
+
+
+# Colours of the path figures' pieces.
+BARRIER_COLOUR = (0.15, 0.3, 0.85)
+OPENING_COLOUR = (1.0, 0.85, 0.3)
+OBSTACLE_COLOUR = (0.8, 0.45, 0.15)
+DISTRACTOR_COLOUR = (0.6, 0.6, 0.6)
+DROP_COLOUR = (0.1, 0.7, 0.2)
+# The X-Z figure reaches this far above the flight and the windows (m):
+# the room is taller than any flight.
+XZ_TOP_MARGIN_M = 0.8
+_PAYLOAD_COLUMN = re.compile(r'^payload(_\d+)?_x_m$')
+
+
+def _payload_columns(trace):
+  """(label, x column, y column, z column) of each payload in the trace."""
+  found = []
+  for key in sorted(k for k in trace if _PAYLOAD_COLUMN.match(k)):
+    stem = key[:-len('_x_m')]
+    found.append((stem.replace('_', ' '), key, f'{stem}_y_m', f'{stem}_z_m'))
+  return found
+
+
+def draw_xz_path(ax, trace, sketch):
+  """The side view: vehicle, payloads and reference in X-Z, the barriers'
+  x-spans shaded, and every opening as a patch from its bottom to its top.
+
+  Each opening's patch carries the gid `opening_<i>`.
+  """
+  # Up to above the flight and every window's top (a lintel's underside).
+  lintels = [o['top_m'] for o in sketch.openings
+             if o['top_m'] < sketch.height_m]
+  z_top = min(sketch.height_m, max([np.nanmax(_column(trace, 'z_m'))]
+                                   + lintels) + XZ_TOP_MARGIN_M)
+  for x_lo, x_hi in sorted({b.x_range_m for b in sketch.barrier_blocks}):
+    ax.axvspan(x_lo, x_hi, color=BARRIER_COLOUR, alpha=0.35, lw=0)
+  for i, o in enumerate(sketch.openings):
+    ax.add_patch(patches.Rectangle(
+        (o['entrance_x_m'], o['bottom_m']), o['exit_x_m'] - o['entrance_x_m'],
+        min(o['top_m'], z_top) - o['bottom_m'], facecolor=OPENING_COLOUR,
+        edgecolor='k', lw=0.8, alpha=0.6, gid=f'opening_{i}',
+        label='opening' if i == 0 else None))
+  for block in sketch.obstacles:
+    x_lo, x_hi = block.x_range_m
+    ax.add_patch(patches.Rectangle(
+        (x_lo, block.z_range_m[0]), x_hi - x_lo,
+        block.z_range_m[1] - block.z_range_m[0], color=OBSTACLE_COLOUR,
+        alpha=0.5, gid='obstacle'))
+  ax.plot(_column(trace, 'reference_x_m'), _column(trace, 'reference_z_m'),
+          '--', color='k', lw=1, label='reference')
+  ax.plot(_column(trace, 'x_m'), _column(trace, 'z_m'), color='C0',
+          label='vehicle')
+  for i, (label, x, _, z) in enumerate(_payload_columns(trace)):
+    ax.plot(_column(trace, x), _column(trace, z), color=f'C{3 + i}',
+            label=label)
+  ax.set_xlim(*sketch.x_range_m)
+  ax.set_ylim(0.0, z_top)
+  ax.set_title(f'X-Z path ({len(sketch.openings)} opening'
+               f'{"s" if len(sketch.openings) != 1 else ""})')
+  ax.set_xlabel('x (m)')
+  ax.set_ylabel('z (m)')
+  ax.legend(fontsize=7, loc='upper left')
+
+
+def draw_xy_path(ax, trace, sketch):
+  """The overhead view: barriers, openings, obstacles, distractors, the
+  pickup spots and the drop zone, with the vehicle's and payloads' paths.
+
+  Gids: `barrier`, `opening_<i>`, `obstacle`, `distractor`, `drop_zone`.
+  """
+  for block in sketch.barrier_blocks:
+    ax.add_patch(patches.Polygon(block.outline_xy_m, color=BARRIER_COLOUR,
+                                 alpha=0.8, gid='barrier'))
+  for i, o in enumerate(sketch.openings):
+    ax.add_patch(patches.Rectangle(
+        (o['entrance_x_m'], o['centre_y_m'] - o['width_m'] / 2),
+        o['exit_x_m'] - o['entrance_x_m'], o['width_m'],
+        facecolor=OPENING_COLOUR, edgecolor='k', lw=0.6, alpha=0.6,
+        gid=f'opening_{i}'))
+  for gid, blocks, colour in (('obstacle', sketch.obstacles, OBSTACLE_COLOUR),
+                              ('distractor', sketch.distractors,
+                               DISTRACTOR_COLOUR)):
+    for block in blocks:
+      ax.add_patch(patches.Polygon(block.outline_xy_m, color=colour,
+                                   alpha=0.8, gid=gid))
+  ax.add_patch(patches.Circle(sketch.drop_xy_m, sketch.drop_radius_m,
+                              color=DROP_COLOUR, alpha=0.4, gid='drop_zone',
+                              label='drop zone'))
+  pickups = np.asarray(sketch.pickups_xy_m, float)
+  ax.plot(pickups[:, 0], pickups[:, 1], 'x', color='k', ms=7,
+          label='pickup')
+  ax.plot(_column(trace, 'reference_x_m'), _column(trace, 'reference_y_m'),
+          '--', color='k', lw=1, label='reference')
+  ax.plot(_column(trace, 'x_m'), _column(trace, 'y_m'), color='C0',
+          label='vehicle')
+  for i, (label, x, y, _) in enumerate(_payload_columns(trace)):
+    ax.plot(_column(trace, x), _column(trace, y), color=f'C{3 + i}',
+            label=label)
+  ax.set_xlim(*sketch.x_range_m)
+  ax.set_ylim(-sketch.half_width_m, sketch.half_width_m)
+  ax.set_aspect('equal')
+  ax.set_title('overhead X-Y path')
+  ax.set_xlabel('x (m)')
+  ax.set_ylabel('y (m)')
+  ax.legend(fontsize=6, loc='lower left')
 
 
 STAGE_PHASES = (('approach', 'approach'), ('alignment', 'alignment'),

@@ -25,6 +25,7 @@ from entities import rendering as _rendering  # pylint: disable=unused-import
 from morph_tasks import conditions as conditions_lib
 from morph_tasks import registry
 from morph_tasks import runner
+from morph_tasks.apps import arena_sketch
 from morph_tasks.apps import figures
 from morph_tasks.apps import files
 from morph_tasks.apps import video as video_lib
@@ -56,19 +57,22 @@ def define_flags():
 
 VIDEO_FPS = 25
 VIDEO_SIZE = (360, 480)
-FIGURE_CAMERA = 'quadcopter/chase'
 
 
 def fly(task_name, seed, overrides, output_dir, video=False,
         conditions='ideal'):
-  """One episode of `task_name`; writes its files, returns the result."""
+  """One episode of `task_name`; writes its files.
+
+  Returns:
+    (the `EpisodeResult`, the `ArenaSketch` of its world).
+  """
   from agents import ScriptedAgent  # pylint: disable=g-import-not-at-top
   env = registry.load(task_name, seed=seed, conditions=conditions,
                       **overrides)
   agent = ScriptedAgent.for_env(env)
   episode_dir = os.path.join(output_dir, task_name)
   os.makedirs(episode_dir, exist_ok=True)
-  writer, camera = None, None
+  writer, cameras = None, []
   video_path = os.path.join(episode_dir, 'video.mp4')
   frame_every = max(1, round(1.0 / (VIDEO_FPS * env.control_timestep())))
   # Simulated seconds out of the time limit (a mission may end before it).
@@ -78,8 +82,14 @@ def fly(task_name, seed, overrides, output_dir, video=False,
                   '[{elapsed}<{remaining}{postfix}]')
   shown = dict(time_s=0.0, phase=None)
 
+  def camera():
+    # Made at the first frame: the episode's reset compiles its model.
+    if not cameras:
+      cameras.append(video_lib.MissionVideo(env, *VIDEO_SIZE))
+    return cameras[0]
+
   def on_step(timestep, agent):
-    nonlocal writer, camera
+    nonlocal writer
     time_s = float(timestep.observation['mission_time'][0])
     bar.update(time_s - shown['time_s'])
     shown['time_s'] = time_s
@@ -91,31 +101,33 @@ def fly(task_name, seed, overrides, output_dir, video=False,
         import imageio  # pylint: disable=g-import-not-at-top
         writer = imageio.get_writer(video_path + '.part.mp4', fps=VIDEO_FPS,
                                     macro_block_size=8)
-        camera = video_lib.MissionVideo(env, *VIDEO_SIZE)
-      writer.append_data(camera.frame(agent.phase))
+      writer.append_data(camera().frame(agent.phase))
 
   try:
+    # The stage figure's frames from the video's view, barriers cut away.
     result = runner.run_episode(env, agent, on_step=on_step,
-                                stage_frame_camera=FIGURE_CAMERA)
+                                stage_frame_camera=lambda: camera().still())
   finally:
     bar.close()
     if writer is not None:
       writer.close()
   if writer is not None:
     os.replace(video_path + '.part.mp4', video_path)
-  write_episode(result, episode_dir, env.task.conditions)
+  sketch = arena_sketch.sketch_of(env)
+  write_episode(result, sketch, episode_dir, env.task.conditions)
   m = result.metrics
   logging.info('%s: success=%s (%s), %.1f s, rms %.3f m, drop error %.3f m',
                task_name, m['success'], m['failure_reason'],
                m['mission_time_s'], m['rms_position_error_m'] or float('nan'),
                m['final_drop_error_m'])
-  return result
+  return result, sketch
 
 
-def write_episode(result, episode_dir, conditions):
-  """metrics.json (with the world and the conditions), trace.csv, results.png."""
+def write_episode(result, sketch, episode_dir, conditions):
+  """metrics.json (with the world, its sketch and the conditions),
+  trace.csv, results.png."""
   payload = dict(metrics=result.metrics, world=result.world,
-                 conditions=conditions.as_dict())
+                 arena=sketch.as_dict(), conditions=conditions.as_dict())
   files.write_text(os.path.join(episode_dir, 'metrics.json'),
                    json.dumps(payload, indent=2) + '\n')
 
@@ -126,7 +138,8 @@ def write_episode(result, episode_dir, conditions):
       out.writerows(result.trace_rows())
 
   files.atomic_write(os.path.join(episode_dir, 'trace.csv'), write_trace)
-  figures.plot_results_grid({result.world['payload_shape']: result},
+  label = result.world['payload_shape']
+  figures.plot_results_grid({label: result}, {label: sketch},
                             os.path.join(episode_dir, 'results.png'))
 
 
@@ -148,18 +161,24 @@ def main(argv):
     return
   logging.info('conditions: %s%s', FLAGS.conditions,
                ''.join(f', {item}' for item in FLAGS.condition))
-  results = {}
+  results, sketches = {}, {}
   for name in names:
-    results[name] = fly(name, FLAGS.seed, overrides, FLAGS.output_dir,
-                        video=FLAGS.video, conditions=conditions)
+    results[name], sketches[name] = fly(
+        name, FLAGS.seed, overrides, FLAGS.output_dir, video=FLAGS.video,
+        conditions=conditions)
   if len(results) > 1:
-    by_label = {r.world['payload_shape'] if len(
-        {x.world['payload_shape'] for x in results.values()}) == len(results)
-                else name: r for name, r in results.items()}
+    # Labelled by payload shape when the shapes tell the missions apart.
+    by_shape = len({r.world['payload_shape'] for r in results.values()}) == len(
+        results)
+    label_of = {name: r.world['payload_shape'] if by_shape else name
+                for name, r in results.items()}
+    by_label = {label_of[name]: r for name, r in results.items()}
+    sketch_by_label = {label_of[name]: s for name, s in sketches.items()}
     files.write_text(os.path.join(FLAGS.output_dir, 'table.md'),
                      figures.results_table_markdown(by_label))
-    figures.plot_results_grid(by_label, os.path.join(FLAGS.output_dir,
-                                                     'results_grid.png'))
+    figures.plot_results_grid(by_label, sketch_by_label,
+                              os.path.join(FLAGS.output_dir,
+                                           'results_grid.png'))
     figures.plot_stage_grid(by_label, os.path.join(FLAGS.output_dir,
                                                    'stage_grid.png'))
   logging.info('wrote %s', os.path.abspath(FLAGS.output_dir))

@@ -24,9 +24,6 @@ import mujoco
 import numpy as np
 from dm_control.mujoco import engine
 
-from arenas.transport import ARENA_HALF_WIDTH_M
-from arenas.transport import ARENA_X_RANGE_M
-
 # The main view: distance and elevation (down) from the vehicle, and its
 # angle off straight behind (+x is the direction of travel).
 DISTANCE_M = 3.2
@@ -56,15 +53,20 @@ class MissionVideo:
     env: the morph_tasks environment (its task is a `Transport`).
     height: frame height in pixels.
     width: frame width in pixels.
-    arena_x_m: the arena's (low, high) x, for the inset's framing.
-    arena_half_width_m: the arena's half width in y.
+    arena_x_m: the arena's (low, high) x, for the inset's framing; None:
+      its room's.
+    arena_half_width_m: the arena's half width in y; None: its room's.
     shadows: draw shadows (off saves rendering time, as in tests).
   """
 
-  def __init__(self, env, height=360, width=480, arena_x_m=ARENA_X_RANGE_M,
-               arena_half_width_m=ARENA_HALF_WIDTH_M, shadows=True):
+  def __init__(self, env, height=360, width=480, arena_x_m=None,
+               arena_half_width_m=None, shadows=True):
     self._physics = env.physics
     self._task = env.task
+    room = self._task.arena.room
+    arena_x_m = room.x_range_m if arena_x_m is None else arena_x_m
+    if arena_half_width_m is None:
+      arena_half_width_m = room.half_width_m
     self._size = (height, width)
     self._shadows = shadows
     model = self._physics.model
@@ -76,7 +78,8 @@ class MissionVideo:
     self._main = engine.MovableCamera(self._physics, height, width,
                                       max_geom=max_geom,
                                       scene_callback=self._cut_barriers)
-    self._cut_height_m = None  # None: nothing cut (set per render).
+    # Where the main view cuts (set per render; height None: no cut).
+    self._cut_height_m = self._cut_x_m = None
     self._segmenting = False
     inset_w = int(width * INSET_WIDTH_FRACTION) // 2 * 2
     inset_h = inset_w * 3 // 4 // 2 * 2
@@ -124,7 +127,8 @@ class MissionVideo:
 
   def still(self):
     """The main view alone at the vehicle as it is now (for figures)."""
-    return self.render_main(self._physics.data.xpos[self._vehicle_body_id])
+    return self.render_main(
+        self._physics.data.xpos[self._vehicle_body_id]).copy()
 
   def render_main(self, hub, segmentation=False, cut=True):
     """The main view at `hub` (segmentation: (objid, objtype) per pixel).
@@ -189,6 +193,7 @@ class MissionVideo:
       else:  # Nothing solid left: hidden (its ghost stands for it).
         geom.rgba[3] = 0.0
         geom.transparent = 1
+        geom.castshadow = 0
     if self._segmenting:
       return
     for geom, centre, half, bottom, top in ghosts:
