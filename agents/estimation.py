@@ -36,9 +36,7 @@ Units: metres, seconds, kilograms, newtons, radians.
 """
 
 import collections
-import copy
 import dataclasses
-import functools
 import itertools
 import math
 
@@ -121,27 +119,31 @@ class VehicleState:
 
 @dataclasses.dataclass
 class _Nominal:
-  position: np.ndarray
-  velocity: np.ndarray
-  quaternion: np.ndarray
-  gyro_bias: np.ndarray
-  accel_bias: np.ndarray
-  external_accel: np.ndarray
+  """The filter's nominal state, each field a list of Python floats: the
+  filter's arithmetic on 3- and 4-vectors is done on floats, where numpy's
+  per-call cost would be most of the work. Fields are replaced, never
+  written into, so a shallow copy is a copy."""
+  position: list
+  velocity: list
+  quaternion: list
+  gyro_bias: list
+  accel_bias: list
+  external_accel: list
+
+  def copy(self):
+    return _Nominal(self.position, self.velocity, self.quaternion,
+                    self.gyro_bias, self.accel_bias, self.external_accel)
 
 
-@dataclasses.dataclass(frozen=True)
 class _ImuSample:
-  gyro: np.ndarray
-  accel: np.ndarray
-  thrust_n: float  # The rotors' modelled collective thrust at this instant.
+  """One control step's IMU readings, also as Python floats (`_predict`
+  reads them as floats), and the rotors' modelled collective thrust then."""
 
-  @functools.cached_property
-  def gyro_list(self):
-    return self.gyro.tolist()
+  __slots__ = ('gyro', 'accel', 'gyro_list', 'accel_list', 'thrust_n')
 
-  @functools.cached_property
-  def accel_list(self):
-    return self.accel.tolist()
+  def __init__(self, gyro, accel, thrust_n):
+    self.gyro, self.accel, self.thrust_n = gyro, accel, thrust_n
+    self.gyro_list, self.accel_list = gyro.tolist(), accel.tolist()
 
 
 class StateEstimator:
@@ -266,7 +268,9 @@ class StateEstimator:
                                       float))
     gyro = np.array(observation[_OBS + 'gyro'], float)
     accel = np.array(observation[_OBS + 'accelerometer'], float)
-    command_n = float(np.sum(rotor_forces_n))
+    # The same sum as np.sum's over four numbers, without its call.
+    f0, f1, f2, f3 = np.asarray(rotor_forces_n, float).tolist()
+    command_n = f0 + f1 + f2 + f3
     self._thrust_n = command_n + (self._thrust_n - command_n) * self._rotor_decay
     self._samples.append(_ImuSample(gyro, accel, self._thrust_n))
 
@@ -275,13 +279,16 @@ class StateEstimator:
           position, velocity, quaternion, self._samples[-1])
     else:
       nominal, covariance = self._filter(position, velocity, quaternion)
+    gyro_bias = np.array(nominal.gyro_bias)
+    external_accel = np.array(nominal.external_accel)
     self.state = VehicleState(
-        time_s=time_s, position=nominal.position, velocity=nominal.velocity,
-        quaternion=nominal.quaternion, body_rates=gyro - nominal.gyro_bias,
-        gyro_bias_rad_s=nominal.gyro_bias,
-        accel_bias_m_s2=nominal.accel_bias,
-        external_accel_m_s2=nominal.external_accel,
-        external_force_n=self._mass_kg * nominal.external_accel,
+        time_s=time_s, position=np.array(nominal.position),
+        velocity=np.array(nominal.velocity),
+        quaternion=np.array(nominal.quaternion), body_rates=gyro - gyro_bias,
+        gyro_bias_rad_s=gyro_bias,
+        accel_bias_m_s2=np.array(nominal.accel_bias),
+        external_accel_m_s2=external_accel,
+        external_force_n=self._mass_kg * external_accel,
         covariance=covariance)
     self._history.append(self.state)
     return self.state
@@ -292,8 +299,9 @@ class StateEstimator:
     """The full filter; returns the nominal state and covariance of now."""
     if self._nominal is None:
       # At rest on the floor: start from the pose, biases and force unknown.
-      self._nominal = _Nominal(position, velocity, quaternion, np.zeros(3),
-                               np.zeros(3), np.zeros(3))
+      self._nominal = _Nominal(position.tolist(), velocity.tolist(),
+                               quaternion.tolist(), [0.0] * 3, [0.0] * 3,
+                               [0.0] * 3)
       self._covariance = np.diag(self._initial_var)
     elif len(self._samples) > self._lag_steps + 1:
       # Bring the filter to the time of the pose that has just arrived.
@@ -303,14 +311,14 @@ class StateEstimator:
 
     # And from there to now, the state alone: the covariance ahead of the
     # filter grows by the process noise of the steps in between.
-    nominal = copy.copy(self._nominal)
+    nominal = self._nominal.copy()
     for before, after in itertools.pairwise(self._samples):
       self._predict(nominal, before, after)
     covariance = self._covariance.copy()
     covariance.flat[::_N + 1] += (len(self._samples) - 1) * self._process_var
     if self._exact_pose:
-      nominal.position, nominal.velocity = position, velocity
-      nominal.quaternion = quaternion
+      nominal.position, nominal.velocity = position.tolist(), velocity.tolist()
+      nominal.quaternion = quaternion.tolist()
     return nominal, covariance
 
   def _follow_exact_pose(self, position, velocity, quaternion, sample):
@@ -322,37 +330,37 @@ class StateEstimator:
     measured = _rotation(quaternion) @ (
         sample.accel - _E3 * (sample.thrust_n / self._mass_kg))
     if self._nominal is None:
-      self._nominal = _Nominal(position, velocity, quaternion, np.zeros(3),
-                               np.zeros(3), np.zeros(3))
+      self._nominal = _Nominal(None, None, None, [0.0] * 3, [0.0] * 3,
+                               np.zeros(3))
       self._force_var = self._initial_var[_D][0]
     self._force_var += self._process_var[_D][0]
     gain = self._force_var / (self._force_var + self._measurement_var[-1])
     self._force_var *= 1.0 - gain
     x = self._nominal
-    x.position, x.velocity, x.quaternion = position, velocity, quaternion
+    x.position, x.velocity = position.tolist(), velocity.tolist()
+    x.quaternion = quaternion.tolist()
+    # Kept as an array between steps: its update is numpy's arithmetic.
     x.external_accel = x.external_accel + gain * (measured - x.external_accel)
     covariance = self._exact_covariance.copy()
     covariance[_D, _D] *= self._force_var
-    return copy.copy(x), covariance
+    return x.copy(), covariance
 
   def _predict(self, nominal, before, after, covariance=None):
     """One control step with the IMU samples at its ends.
 
-    Replaces `nominal`'s fields (never writes into their arrays, so a
-    shallow copy is a copy) and, if given, propagates `covariance` in place.
-    On Python floats: on 3- and 4-vectors numpy's per-call cost is most of
-    the work.
+    Replaces `nominal`'s fields and, if given, propagates `covariance` in
+    place.
     """
     dt = self._dt
-    bgx, bgy, bgz = nominal.gyro_bias.tolist()
-    bax, bay, baz = nominal.accel_bias.tolist()
+    bgx, bgy, bgz = nominal.gyro_bias
+    bax, bay, baz = nominal.accel_bias
     (g0x, g0y, g0z), (g1x, g1y, g1z) = before.gyro_list, after.gyro_list
     (a0x, a0y, a0z), (a1x, a1y, a1z) = before.accel_list, after.accel_list
     rates = (0.5 * (g0x + g1x) - bgx, 0.5 * (g0y + g1y) - bgy,
              0.5 * (g0z + g1z) - bgz)
     sx, sy, sz = (0.5 * (a0x + a1x) - bax, 0.5 * (a0y + a1y) - bay,
                   0.5 * (a0z + a1z) - baz)
-    q0 = nominal.quaternion.tolist()
+    q0 = nominal.quaternion
     step = _exp_floats(rates[0] * dt, rates[1] * dt, rates[2] * dt)
     q1 = _unit_floats(_multiply_floats(q0, step))
     r0, r1 = _rotation_floats(q0), _rotation_floats(q1)
@@ -360,14 +368,13 @@ class StateEstimator:
     ax = m[0] * sx + m[1] * sy + m[2] * sz
     ay = m[3] * sx + m[4] * sy + m[5] * sz
     az = m[6] * sx + m[7] * sy + m[8] * sz - GRAVITY_M_S2
-    px, py, pz = nominal.position.tolist()
-    vx, vy, vz = nominal.velocity.tolist()
+    px, py, pz = nominal.position
+    vx, vy, vz = nominal.velocity
     half = 0.5 * dt * dt
-    nominal.position = np.array([px + vx * dt + half * ax,
-                                 py + vy * dt + half * ay,
-                                 pz + vz * dt + half * az])
-    nominal.velocity = np.array([vx + ax * dt, vy + ay * dt, vz + az * dt])
-    nominal.quaternion = np.array(q1)
+    nominal.position = [px + vx * dt + half * ax, py + vy * dt + half * ay,
+                        pz + vz * dt + half * az]
+    nominal.velocity = [vx + ax * dt, vy + ay * dt, vz + az * dt]
+    nominal.quaternion = q1
     if covariance is None:
       return
     mean_rotation = np.array(m).reshape(3, 3)
@@ -386,14 +393,21 @@ class StateEstimator:
     """Fuses the pose of the filter's time and the external acceleration
     that the IMU and the thrust imply."""
     x = self._nominal
-    rotation = _rotation(x.quaternion)
+    rotation = np.array(_rotation_floats(x.quaternion)).reshape(3, 3)
     # The accelerometer reads (thrust + external) / m + b_a in the body.
-    external = rotation @ (sample.accel - _E3 * (sample.thrust_n
-                                                 / self._mass_kg))
-    residual = np.concatenate([
-        position - x.position, velocity - x.velocity,
-        _quat_log(_quat_multiply(_quat_conjugate(x.quaternion), quaternion)),
-        external - (x.external_accel + rotation @ x.accel_bias)])
+    ax, ay, az = sample.accel_list
+    external = (rotation @ np.array(
+        [ax, ay, az - sample.thrust_n / self._mass_kg])).tolist()
+    predicted = (rotation @ np.array(x.accel_bias)).tolist()
+    w, i, j, k = x.quaternion
+    attitude = _quat_log(np.array(_multiply_floats([w, -i, -j, -k],
+                                                   quaternion.tolist())))
+    residual = np.array(
+        [a - b for a, b in zip(position.tolist(), x.position)]
+        + [a - b for a, b in zip(velocity.tolist(), x.velocity)]
+        + attitude.tolist()
+        + [e - (d + r) for e, d, r in zip(external, x.external_accel,
+                                          predicted)])
     h = self._h  # The constant blocks are set once, in __init__.
     h[9:12, _BA] = rotation
     p = self._covariance
@@ -406,13 +420,14 @@ class StateEstimator:
     # Rounding must not make it lose its symmetry.
     p += p.T
     p *= 0.5
-    x.position = x.position + correction[_P]
-    x.velocity = x.velocity + correction[_V]
-    x.quaternion = _normalized(_quat_multiply(x.quaternion,
-                                              _quat_exp(correction[_TH])))
-    x.gyro_bias = x.gyro_bias + correction[_BG]
-    x.accel_bias = x.accel_bias + correction[_BA]
-    x.external_accel = x.external_accel + correction[_D]
+    c = correction.tolist()
+    x.position = [a + b for a, b in zip(x.position, c[0:3])]
+    x.velocity = [a + b for a, b in zip(x.velocity, c[3:6])]
+    x.quaternion = _normalized(np.array(_multiply_floats(
+        x.quaternion, _exp_floats(*c[6:9])))).tolist()
+    x.gyro_bias = [a + b for a, b in zip(x.gyro_bias, c[9:12])]
+    x.accel_bias = [a + b for a, b in zip(x.accel_bias, c[12:15])]
+    x.external_accel = [a + b for a, b in zip(x.external_accel, c[15:18])]
 
 
 # -- Rotations (quaternions w, x, y, z; rotation vectors in radians) ----------
@@ -422,28 +437,6 @@ class StateEstimator:
 
 def _normalized(q):
   return q / math.sqrt(float(q @ q))
-
-
-def _quat_multiply(a, b):
-  w1, x1, y1, z1 = a.tolist()
-  w2, x2, y2, z2 = b.tolist()
-  return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-                   w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                   w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-                   w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
-
-
-def _quat_conjugate(q):
-  return np.array([q[0], -q[1], -q[2], -q[3]])
-
-
-def _quat_exp(rotation_vector):
-  x, y, z = rotation_vector.tolist()
-  angle = math.sqrt(x * x + y * y + z * z)
-  if angle < 1e-12:
-    return np.array([1.0, 0.5 * x, 0.5 * y, 0.5 * z])
-  scale = math.sin(angle / 2) / angle
-  return np.array([math.cos(angle / 2), scale * x, scale * y, scale * z])
 
 
 def _quat_log(q):
@@ -487,8 +480,4 @@ def _rotation_floats(q):
 
 
 def _rotation(q):
-  w, x, y, z = q.tolist()
-  return np.array([
-      [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-      [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-      [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+  return np.array(_rotation_floats(q.tolist())).reshape(3, 3)
