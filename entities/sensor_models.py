@@ -234,8 +234,9 @@ class ImageNoise:
     self._quantiles = _normal_quantiles()
 
   def standard_normal(self, shape):
-    return self._quantiles[self._generator.integers(
-        0, 2 ** 16 - 1, size=shape, endpoint=True, dtype=np.uint16)]
+    # `take` gives what indexing gives, in a third of the time.
+    return np.take(self._quantiles, self._generator.integers(
+        0, 2 ** 16 - 1, size=shape, endpoint=True, dtype=np.uint16))
 
 
 class CameraImage(SensorModel):
@@ -255,20 +256,30 @@ class CameraImage(SensorModel):
     white_balance = 1.0 + random_state.uniform(
         -white_balance_drift_frac, white_balance_drift_frac, size=3)
     self.gains = exposure * white_balance
-    self._gains = self.gains.astype(np.float32)
-    # camera_noise_variance(s) = read + shot * s, as float32 constants.
-    self._read_variance = np.float32(0.5 * float(sigma_levels) ** 2)
-    self._shot_variance = np.float32(self._read_variance / MID_GREY_LEVEL)
+    # A pixel's signal (levels, after the gains, saturated) and its noise's
+    # standard deviation depend only on its 8-bit value and its channel:
+    # both are looked up in tables of every (value, channel), computed with
+    # the float32 arithmetic a frame's pixels would get. The noise variance
+    # is camera_noise_variance(signal) = read + shot * signal.
+    read_variance = np.float32(0.5 * float(sigma_levels) ** 2)
+    shot_variance = np.float32(read_variance / MID_GREY_LEVEL)
+    levels = np.arange(256, dtype=np.float32)
+    signal = np.minimum(self.gains.astype(np.float32)[:, None] * levels,
+                        np.float32(255.0))
+    # Table row of (channel, value): 256 channel + value.
+    self._signal_table = signal.ravel()
+    self._sigma_table = np.sqrt(shot_variance * signal + read_variance).ravel()
+    self._channel_offsets = 256 * np.arange(3, dtype=np.intp)
     self._noise = ImageNoise(random_state)
+    self._table_index = None
 
   def __call__(self, value, random_state=None):
     # In place where it can be: a frame is 37 000 numbers.
-    signal = value.astype(np.float32)
-    signal *= self._gains
-    np.minimum(signal, np.float32(255.0), out=signal)
-    noise = self._shot_variance * signal
-    noise += self._read_variance
-    np.sqrt(noise, out=noise)
+    if self._table_index is None or self._table_index.shape != value.shape:
+      self._table_index = np.empty(value.shape, np.intp)
+    index = np.add(value, self._channel_offsets, out=self._table_index)
+    signal = np.take(self._signal_table, index)
+    noise = np.take(self._sigma_table, index)
     noise *= self._noise.standard_normal(signal.shape)
     signal += noise
     np.rint(signal, out=signal)
