@@ -95,25 +95,33 @@ class Wind:
   def __init__(self, mean_speed_m_s, gust_sigma_m_s, gust_time_constant_s,
                random_state, dt_s):
     heading = random_state.uniform(0.0, 2.0 * np.pi)
-    self._mean_m_s = mean_speed_m_s * np.array(
-        [math.cos(heading), math.sin(heading), 0.0])
+    # The state as Python floats: it steps every control step, where
+    # numpy's per-call cost on 3-vectors would be most of the work.
+    self._mean_m_s = (mean_speed_m_s * np.array(
+        [math.cos(heading), math.sin(heading), 0.0])).tolist()
     sigma_m_s = gust_sigma_m_s * np.array(
         [1.0, 1.0, GUST_VERTICAL_SIGMA_RATIO])
     # Started in its stationary distribution: no transient at take-off.
-    self._gust_m_s = sigma_m_s * random_state.standard_normal(3)
+    self._gust_m_s = (sigma_m_s * random_state.standard_normal(3)).tolist()
     self._decay = math.exp(-dt_s / gust_time_constant_s)
-    self._kick_m_s = sigma_m_s * math.sqrt(1.0 - self._decay ** 2)
+    self._kick_m_s = (sigma_m_s * math.sqrt(1.0 - self._decay ** 2)).tolist()
     self._noise = _NormalBatches(random_state, (3,))
 
   @property
   def velocity_m_s(self):
     """The air's velocity now (world frame)."""
-    return self._mean_m_s + self._gust_m_s
+    return np.array(self.velocity_list_m_s)
+
+  @property
+  def velocity_list_m_s(self):
+    """`velocity_m_s` as a list of three floats."""
+    return [m + g for m, g in zip(self._mean_m_s, self._gust_m_s)]
 
   def step(self):
     """Advances the gusts by one step of `dt_s`."""
-    self._gust_m_s = (self._decay * self._gust_m_s
-                      + self._kick_m_s * self._noise.next())
+    decay = self._decay
+    self._gust_m_s = [decay * g + k * n for g, k, n in zip(
+        self._gust_m_s, self._kick_m_s, self._noise.next().tolist())]
 
 
 class WorldDisturbances:
@@ -124,6 +132,7 @@ class WorldDisturbances:
     self._rotor_radius_m = rotor_radius_m
     self._control_timestep_s = control_timestep_s
     self._bound_model = None
+    self._bound_data = None
     self._wind = None
 
   def bind(self, physics, floor_height_m):
@@ -145,7 +154,12 @@ class WorldDisturbances:
         mjcf.get_frame_freejoint(self._vehicle.mjcf_model)).dofadr)
     # Views into the model: written in place every control step.
     self._wind_view = model.opt.wind
-    self._gear = np.zeros_like(self._nominal_gear)
+    # The rotors' gears: a view into the model if their ids are contiguous.
+    self._gear = (model.actuator_gear[self._actuator_ids]
+                  if isinstance(self._actuator_ids, slice)
+                  else np.zeros_like(self._nominal_gear))
+    self._gear_factor = np.zeros((len(self._nominal_gear), 1))
+    self._nominal_thrust_gear = self._nominal_gear[:, 2].tolist()
     self._rotors = len(self._nominal_gear)
 
   def initialize_episode(self, physics, drawn):
@@ -159,8 +173,8 @@ class WorldDisturbances:
       model.actuator_dynprm[self._actuator_ids, 0] = tau_s
     rotors = self._rotors
     spread = drawn.rotor_thrust_spread_frac
-    self._thrust_factor = 1.0 + drawn.stream('rotor_spread').uniform(
-        -spread, spread, rotors)
+    self._thrust_factor = (1.0 + drawn.stream('rotor_spread').uniform(
+        -spread, spread, rotors)).tolist()
     self._set_gear(model, self._thrust_factor)
     self._thrust_noise_frac = drawn.rotor_thrust_noise_frac
     self._thrust_noise = _NormalBatches(drawn.stream('rotor_noise'), (rotors,))
@@ -183,52 +197,79 @@ class WorldDisturbances:
     return self._wind.velocity_m_s if self._wind else np.zeros(3)
 
   def _set_gear(self, model, factor):
-    np.multiply(self._nominal_gear, factor[:, None], out=self._gear)
-    model.actuator_gear[self._actuator_ids] = self._gear
-    self._thrust_gear = self._gear[:, 2].tolist()
+    """Each rotor's nominal gear times its factor (a list of floats)."""
+    self._gear_factor[:, 0] = factor
+    np.multiply(self._nominal_gear, self._gear_factor, out=self._gear)
+    if not isinstance(self._actuator_ids, slice):
+      model.actuator_gear[self._actuator_ids] = self._gear
+    self._thrust_gear = [g * f for g, f in zip(self._nominal_thrust_gear,
+                                               factor)]
+
+  def _bind_data(self, data):
+    """Views into `data` of what the wrench reads and writes, made once per
+    MjData: a view reads the current state; building one costs more than
+    the arithmetic it feeds."""
+    self._bound_data = data
+    body, dof = self._body_id, self._free_joint_dof
+    self._z_axis_view = data.xmat[body, 2::3]  # The rotation's third column.
+    self._linear_velocity_view = data.qvel[dof:dof + 3]
+    self._centre_view = data.xipos[body]
+    self._wrench_view = data.xfrc_applied[body]
+    self._rotor_forces = _reader(data.actuator_force, self._actuator_ids)
+    self._rotor_positions = _reader(data.site_xpos, self._site_ids)
 
   def before_step(self, physics):
     """Advances the wind and the thrust noise, applies drag and ground effect."""
     model, data = physics.model.ptr, physics.data.ptr
+    if data is not self._bound_data:
+      self._bind_data(data)
     if self._wind:
       self._wind.step()
-      self._wind_view[:] = self._wind.velocity_m_s
+      self._wind_view[:] = self._wind.velocity_list_m_s
     if self._thrust_noise_frac > 0:
-      self._set_gear(model, self._thrust_factor * (
-          1.0 + self._thrust_noise_frac * self._thrust_noise.next()))
+      frac = self._thrust_noise_frac
+      self._set_gear(model, [f * (1.0 + frac * n) for f, n in zip(
+          self._thrust_factor, self._thrust_noise.next().tolist())])
     if self._applies_force:
-      data.xfrc_applied[self._body_id] = self._body_wrench(model, data)
+      self._wrench_view[:] = self._body_wrench()
 
-  def _body_wrench(self, model, data):
+  def _body_wrench(self):
     """Rotor drag and ground effect: (force, torque) at the body's centre.
 
     On plain floats: numpy's per-call overhead on 3- and 4-vectors would
     cost as much as the physics step.
     """
-    body = self._body_id
-    xmat = data.xmat[body].tolist()
-    z_axis = (xmat[2], xmat[5], xmat[8])  # The rotation's third column.
-    force, torque = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+    z_axis = zx, zy, zz = self._z_axis_view.tolist()
+    force = [0.0, 0.0, 0.0]
     if self._rotor_drag_n_per_m_s > 0:
       # The free joint's linear velocity: the body origin's, world frame.
-      dof = self._free_joint_dof
-      air = (data.qvel[dof:dof + 3] - self._wind_view).tolist()
+      air = (self._linear_velocity_view - self._wind_view).tolist()
       force = rotor_drag_force(air, z_axis, self._rotor_drag_n_per_m_s)
-    if self._ground_effect:
-      centre = data.xipos[body].tolist()
-      total_n, arm = 0.0, [0.0, 0.0, 0.0]
-      for actuator_force, gear, rotor in zip(
-          data.actuator_force[self._actuator_ids].tolist(),
-          self._thrust_gear, data.site_xpos[self._site_ids].tolist()):
-        extra_n = actuator_force * gear * (ground_effect_gain(
-            rotor[2] - self._floor_height_m, self._rotor_radius_m) - 1.0)
-        total_n += extra_n
-        for k in range(3):
-          arm[k] += extra_n * (rotor[k] - centre[k])
-      # Each rotor's extra thrust e_i z at r_i: the moment is (sum e_i r_i) x z.
-      force = [f + total_n * z for f, z in zip(force, z_axis)]
-      torque = _cross(arm, z_axis)
-    return force + torque
+    if not self._ground_effect:
+      return force + [0.0, 0.0, 0.0]
+    cx, cy, cz = self._centre_view.tolist()
+    floor_m, radius_m = self._floor_height_m, self._rotor_radius_m
+    total_n = arm_x = arm_y = arm_z = 0.0
+    for actuator_force, gear, (rx, ry, rz) in zip(
+        self._rotor_forces(), self._thrust_gear, self._rotor_positions()):
+      extra_n = actuator_force * gear * (
+          ground_effect_gain(rz - floor_m, radius_m) - 1.0)
+      total_n += extra_n
+      arm_x += extra_n * (rx - cx)
+      arm_y += extra_n * (ry - cy)
+      arm_z += extra_n * (rz - cz)
+    # Each rotor's extra thrust e_i z at r_i: the moment is (sum e_i r_i) x z.
+    return [force[0] + total_n * zx, force[1] + total_n * zy,
+            force[2] + total_n * zz, arm_y * zz - arm_z * zy,
+            arm_z * zx - arm_x * zz, arm_x * zy - arm_y * zx]
+
+
+def _reader(array, ids):
+  """A function of no arguments giving `array[ids]` now, as lists: a view's
+  `tolist` for a slice, else an index (a copy) at each call."""
+  if isinstance(ids, slice):
+    return array[ids].tolist
+  return lambda: array[ids].tolist()
 
 
 def _index(ids):
@@ -237,8 +278,3 @@ def _index(ids):
   if np.array_equal(ids, np.arange(ids[0], ids[0] + len(ids))):
     return slice(int(ids[0]), int(ids[0]) + len(ids))
   return ids
-
-
-def _cross(a, b):
-  return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-          a[0] * b[1] - a[1] * b[0]]
