@@ -141,6 +141,7 @@ class WorldDisturbances:
     if model is self._bound_model:
       return  # The same model, maybe varied already: keep its nominals.
     self._bound_model = model
+    self._bound_data = None  # Its views use this model's ids.
     self._floor_height_m = floor_height_m
     self._actuator_ids = _index(
         physics.bind(self._vehicle.thrust_actuators).element_id)
