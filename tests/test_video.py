@@ -11,7 +11,10 @@ sees only the barrier.
 import mujoco
 import numpy as np
 import pytest
+from dm_control import composer
 
+from arenas import pieces
+from entities import MorphingQuadcopter
 from morph_tasks import registry
 from morph_tasks.apps import video
 
@@ -80,9 +83,67 @@ def _passage_points(env):
   return points
 
 
-@pytest.mark.parametrize('name', FIXED_TASKS)
-def test_the_vehicle_is_in_view_through_every_passage(name):
-  env = _load(name)
+class _TwoBarrierArena(composer.Arena):
+  """A hall with two barriers: a slit, then a window offset from it."""
+
+  def _build(self, name='two_barriers'):
+    super()._build(name=name)
+    x_range_m, half_width_m, height_m = (-1.5, 8.0), 3.0, 3.5
+    self._room = pieces.Room(x_range_m, half_width_m, height_m)
+    self._barriers = (
+        pieces.Barrier(kinds=('slit',), half_width_m=half_width_m,
+                       height_m=height_m, name='barrier_0'),
+        pieces.Barrier(kinds=('window',), half_width_m=half_width_m,
+                       height_m=height_m, name='barrier_1'))
+    self._barriers[0].set_geometry(3.0, 0.5, ((-0.8, 0.65, 0.0, height_m),))
+    self._barriers[1].set_geometry(5.0, 0.6, ((0.7, 0.7, 0.5, 2.1),))
+    self._drop_zone = pieces.DropZone(0.3, (0.1, 0.7, 0.2, 1.0))
+    self._drop_zone.set_position((6.8, 0.0))
+    self._pickup_pad = pieces.PickupPad()
+    self._pickup_pad.set_position((1.5, 0.0))
+    for piece in (pieces.Floor(half_length_m=4.75, half_width_m=half_width_m,
+                               centre_x_m=3.25), self._room,
+                  *self._barriers, self._drop_zone, self._pickup_pad):
+      self.attach(piece)
+
+  @property
+  def room(self):
+    return self._room
+
+  @property
+  def openings(self):
+    return sum((b.openings for b in self._barriers), ())
+
+  @property
+  def barrier_walls(self):
+    return sum((b.walls for b in self._barriers), ())
+
+  @property
+  def drop_zone(self):
+    return self._drop_zone
+
+  @property
+  def pickup_pad(self):
+    return self._pickup_pad
+
+
+class _TwoBarrierScene(composer.Task):
+  """The vehicle in the two-barrier hall: enough for the video's camera."""
+
+  def __init__(self):
+    self.arena = _TwoBarrierArena()
+    self.vehicle = MorphingQuadcopter()
+    self.arena.add_free_entity(self.vehicle)
+
+  @property
+  def root_entity(self):
+    return self.arena
+
+  def get_reward(self, physics):
+    return 0.0
+
+
+def _check_in_view_through_every_passage(env, name):
   camera = video.MissionVideo(env, shadows=False)
   pickup_x_m, pickup_y_m = env.task.arena.pickup_pad.xy_m
   in_open = _vehicle_pixels(
@@ -98,6 +159,20 @@ def test_the_vehicle_is_in_view_through_every_passage(name):
       frame = camera.render_main(hub).copy()
       assert _wall_blue_fraction(frame) < WALL_DOMINATED_FRACTION, (
           name, label)
+
+
+@pytest.mark.parametrize('name', FIXED_TASKS)
+def test_the_vehicle_is_in_view_through_every_passage(name):
+  env = _load(name)
+  _check_in_view_through_every_passage(env, name)
+  env.close()
+
+
+def test_the_vehicle_is_in_view_through_two_barriers_in_a_row():
+  env = composer.Environment(_TwoBarrierScene(), random_state=0)
+  env.reset()
+  assert len(env.task.arena.openings) == 2
+  _check_in_view_through_every_passage(env, 'two barriers')
   env.close()
 
 

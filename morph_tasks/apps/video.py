@@ -3,15 +3,17 @@
 A free camera follows the vehicle from above and to the side. A barrier is
 tall and its openings narrow, so near one no view from outside sees in: the
 main view cuts the barriers away, as a section drawing does. Every solid
-part of a barrier (`arena.barrier_walls`, however many barriers there are)
-within `CUT_RANGE_M` of the vehicle is drawn solid only up to
-`CUT_BELOW_HUB_M` under the vehicle's hub and as a faint ghost above, so the
-opening's outline stays and the vehicle with its payload is seen threading
-it. An overhead inset shows the whole arena with the vehicle ringed, and an
-overlay gives the mission time, the agent's phase and live numbers from the
-task's ground truth: speed, grip force, wall clearance. The cut is made in
-the rendered scene only (`scene_callback`): no camera is added to the
-model, and nothing here changes the simulation.
+part of every barrier (`arena.barrier_walls`, however many there are) is
+drawn solid only up to `CUT_BELOW_HUB_M` under the vehicle's hub and as a
+faint ghost above, so the openings' outlines stay and the vehicle with its
+payload is seen threading them. The cut follows the vehicle's height and
+is made everywhere: no wall pops in or out of view, and the next barrier
+beyond the one being passed does not fill the frame. An overhead inset
+shows the whole arena with the vehicle ringed, and an overlay gives the
+mission time, the agent's phase and live numbers from the task's ground
+truth: speed, grip force, wall clearance. The cut is made in the rendered
+scene only (`scene_callback`): no camera is added to the model, and
+nothing here changes the simulation.
 """
 
 import math
@@ -32,10 +34,9 @@ AZIMUTH_DEG = 55.0
 # The camera looks at a point this far below the hub, between the vehicle
 # and a payload in its cage.
 LOOKAT_DROP_M = 0.25
-# The cut: barrier parts whose x-extent comes this near the hub are cut
-# this far below the hub (under the members' tips and a caged payload,
-# about 0.6 m down), and drawn above it with this opacity.
-CUT_RANGE_M = 1.5
+# The cut: barrier parts are cut this far below the hub (under the
+# members' tips and a caged payload, about 0.6 m down), and drawn above it
+# with this opacity.
 CUT_BELOW_HUB_M = 0.75
 GHOST_ALPHA = 0.12
 # The overhead inset: a fraction of the frame's width, over the arena's
@@ -78,8 +79,8 @@ class MissionVideo:
     self._main = engine.MovableCamera(self._physics, height, width,
                                       max_geom=max_geom,
                                       scene_callback=self._cut_barriers)
-    # Where the main view cuts (set per render; height None: no cut).
-    self._cut_height_m = self._cut_x_m = None
+    # Where the main view cuts (set per render; None: no cut).
+    self._cut_height_m = None
     self._segmenting = False
     inset_w = int(width * INSET_WIDTH_FRACTION) // 2 * 2
     inset_h = inset_w * 3 // 4 // 2 * 2
@@ -138,7 +139,6 @@ class MissionVideo:
     """
     hub = np.asarray(hub, float)
     self._cut_height_m = hub[2] - CUT_BELOW_HUB_M if cut else None
-    self._cut_x_m = hub[0]
     self._segmenting = segmentation
     self._main.set_pose(hub - np.array([0.0, 0.0, LOOKAT_DROP_M]),
                         DISTANCE_M, AZIMUTH_DEG, ELEVATION_DEG)
@@ -163,7 +163,7 @@ class MissionVideo:
     scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self._shadows
 
   def _cut_barriers(self, physics, scene):
-    """Cuts the barrier parts near the vehicle at `_cut_height_m`.
+    """Cuts the barrier parts at `_cut_height_m`.
 
     A part (an axis-aligned box) keeps its solid piece below the cut and,
     unless segmenting, gets a ghost of the rest, drawn after the scene.
@@ -179,8 +179,6 @@ class MissionVideo:
         continue
       half = np.array(geom.size, float)
       centre = np.array(geom.pos, float)
-      if abs(centre[0] - self._cut_x_m) > half[0] + CUT_RANGE_M:
-        continue
       bottom, top = centre[2] - half[2], centre[2] + half[2]
       if cut_z >= top:
         continue
