@@ -1,11 +1,12 @@
 """The --video camera keeps the vehicle in view through every passage.
 
 The vehicle is placed (kinematically, no flight) inside each opening of
-every fixed task, near its entrance, in the middle and near its exit, and at
-the drop zone; the segmentation of the video's main view must hold about
-as much of the vehicle there as in the open, and its colour frame must not
-be the barrier's blue, where the same view with the barriers drawn whole
-sees only the barrier.
+every registered task's world (seed 0) and of a hall with two barriers,
+near its entrance, in the middle and near its exit, and at the drop zone;
+the segmentation of the video's main view must hold about as much of the
+vehicle there as in the open, and its colour frame must not be the
+barrier's blue, where the same view with the barriers drawn whole sees
+only the barrier.
 """
 
 import mujoco
@@ -28,8 +29,6 @@ HIDDEN_FRACTION = 0.1
 INSIDE_M = 0.25
 # A frame is the barrier's when more than this share of it is barrier blue.
 WALL_DOMINATED_FRACTION = 0.5
-FIXED_TASKS = tuple(name for name in registry.ALL
-                    if name not in registry.names_for('procedural'))
 
 
 def _load(name):
@@ -161,8 +160,9 @@ def _check_in_view_through_every_passage(env, name):
           name, label)
 
 
-@pytest.mark.parametrize('name', FIXED_TASKS)
+@pytest.mark.parametrize('name', registry.ALL)
 def test_the_vehicle_is_in_view_through_every_passage(name):
+  """Every registered task, its world of seed 0."""
   env = _load(name)
   _check_in_view_through_every_passage(env, name)
   env.close()
