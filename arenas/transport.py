@@ -65,6 +65,18 @@ class WorldLayout:
   # and its top (a lintel's underside); both None for a slit.
   window_bottom_m: object = None
   window_top_m: object = None
+  # More barriers after the first, in order along +x (`BarrierLayout`s):
+  # each opening's centre is offset from the one before, to the side of
+  # `slalom_side`'s sign (+: +y) first, then alternately (a slalom).
+  more_barriers: tuple = ()
+  slalom_side: object = 1.0
+  # Crates standing on the floor (`ObstacleLayout`s), and the hall's far
+  # end wall (a fixed number: the room is built once).
+  obstacles: tuple = ()
+  hall_end_x_m: float = ARENA_X_RANGE_M[1]
+  # Slots for distractors on the floor at least (the conditions may ask
+  # for more); each episode shows from none to all of them.
+  distractor_slots: int = 0
 
   def draw(self, random_state):
     """Every field evaluated once, each from a stream of its own.
@@ -80,8 +92,15 @@ class WorldLayout:
     for field in dataclasses.fields(self):
       field_state = None if base_seed is None else np.random.RandomState(
           [base_seed, zlib.crc32(field.name.encode())])
-      values[field.name] = variation.evaluate(
-          getattr(self, field.name), random_state=field_state)
+      value = getattr(self, field.name)
+      if field.name in _PIECE_FIELDS:  # Each piece from its own stream.
+        values[field.name] = tuple(
+            piece.draw(None if field_state is None else np.random.RandomState(
+                [base_seed, zlib.crc32(field.name.encode()), i]))
+            for i, piece in enumerate(value))
+        continue
+      values[field.name] = variation.evaluate(value,
+                                              random_state=field_state)
       if field.name == 'payload_shape':
         values[field.name] = str(values[field.name])
       elif values[field.name] is not None:
@@ -97,8 +116,61 @@ class WorldLayout:
   def is_fixed(self):
     """True when no field is a variation: every draw gives the same world."""
     # `variation.evaluate` calls whatever is callable, so that is the test.
+    return not any(
+        callable(getattr(self, field.name)) for field in dataclasses.fields(self)
+        if field.name not in _PIECE_FIELDS) and all(
+            piece.is_fixed for name in _PIECE_FIELDS
+            for piece in getattr(self, name))
+
+
+def _draw_fields(layout, random_state):
+  """A piece layout's fields evaluated from `random_state`, as floats."""
+  return type(layout)(**{
+      field.name: float(variation.evaluate(getattr(layout, field.name),
+                                           random_state=random_state))
+      for field in dataclasses.fields(layout)})
+
+
+@dataclasses.dataclass(frozen=True)
+class BarrierLayout:
+  """A barrier after the first: numbers or variations (m).
+
+  `offset_y_m` is how far its opening's centre lies from the previous
+  opening's, sideways (the side is the layout's `slalom_side`, alternating).
+  """
+  entrance_x_m: object
+  length_m: object
+  offset_y_m: object
+  width_m: object
+
+  def draw(self, random_state):
+    return _draw_fields(self, random_state)
+
+  @property
+  def is_fixed(self):
     return not any(callable(getattr(self, field.name))
                    for field in dataclasses.fields(self))
+
+
+@dataclasses.dataclass(frozen=True)
+class ObstacleLayout:
+  """A crate on the floor: its centre (x, y) and half sizes (m)."""
+  x_m: object
+  y_m: object
+  half_length_m: object
+  half_width_m: object
+  height_m: object
+
+  def draw(self, random_state):
+    return _draw_fields(self, random_state)
+
+  @property
+  def is_fixed(self):
+    return not any(callable(getattr(self, field.name))
+                   for field in dataclasses.fields(self))
+
+
+_PIECE_FIELDS = ('more_barriers', 'obstacles')
 
 
 def value_bounds(value):
@@ -141,6 +213,20 @@ def random_layout(shape):
       payload_mass_kg=u(0.2, 0.5),
       payload_friction=u(0.6, 1.0),
       payload_yaw_rad=u(-0.5, 0.5))
+
+
+def opening_centres_y_m(drawn):
+  """Each barrier's opening centre (y) in a drawn layout, first to last.
+
+  After the first, each lies `offset_y_m` from the one before, to the side
+  of `slalom_side` for the second, then alternately.
+  """
+  centres = [drawn.corridor_centre_y_m]
+  side = 1.0 if drawn.slalom_side >= 0 else -1.0
+  for more in drawn.more_barriers:
+    centres.append(centres[-1] + side * more.offset_y_m)
+    side = -side
+  return tuple(centres)
 
 
 class TransportArena(composer.Arena):
@@ -190,11 +276,16 @@ class TransportArena(composer.Arena):
     self._light = root.worldbody.add('light', name='sun', directional=True,
                        pos=(2.5, 0, 6), dir=(0.2, 0.1, -1),
                        diffuse=(0.5, 0.5, 0.5), castshadow=True)
-    x_lo, x_hi = ARENA_X_RANGE_M
+    if callable(layout.hall_end_x_m) or not (
+        layout.hall_end_x_m >= ARENA_X_RANGE_M[1]):
+      raise ValueError(f'hall_end_x_m={layout.hall_end_x_m!r} must be a '
+                       f'number of at least {ARENA_X_RANGE_M[1]} m')
+    x_lo, x_hi = self._x_range_m = (ARENA_X_RANGE_M[0],
+                                    float(layout.hall_end_x_m))
     self._floor = pieces.Floor(half_length_m=(x_hi - x_lo) / 2,
                                half_width_m=ARENA_HALF_WIDTH_M,
                                centre_x_m=(x_hi + x_lo) / 2)
-    self._room = pieces.Room(ARENA_X_RANGE_M, ARENA_HALF_WIDTH_M,
+    self._room = pieces.Room(self._x_range_m, ARENA_HALF_WIDTH_M,
                              ARENA_WALL_HEIGHT_M)
     if ring_marker:
       self._drop_zone = pieces.DropZone(
@@ -219,6 +310,16 @@ class TransportArena(composer.Arena):
     self._pickup_pad = pieces.PickupPad()
     for piece in (self._barrier, self._pickup_pad):
       self.attach(piece)
+    # A slalom's further barriers (slits) and the crates, only where the
+    # layout has them: a one-barrier world's model is as it was.
+    self._more_barriers = tuple(
+        pieces.Barrier(kinds=('slit',), half_width_m=ARENA_HALF_WIDTH_M,
+                       height_m=BARRIER_HEIGHT_M, name=f'corridor_{i + 2}')
+        for i in range(len(layout.more_barriers)))
+    self._obstacles = tuple(pieces.Obstacle(name=f'obstacle_{i}')
+                            for i in range(len(layout.obstacles)))
+    for piece in self._more_barriers + self._obstacles:
+      self.attach(piece)
     self._current = None
     self.apply(layout.draw(np.random.RandomState(0)))
 
@@ -233,6 +334,15 @@ class TransportArena(composer.Arena):
         ((drawn.corridor_centre_y_m, drawn.corridor_width_m,
           drawn.window_bottom_m or 0.0,
           drawn.window_top_m or BARRIER_HEIGHT_M),))
+    for barrier, more, centre_y in zip(self._more_barriers,
+                                       drawn.more_barriers,
+                                       opening_centres_y_m(drawn)[1:]):
+      barrier.set_geometry(more.entrance_x_m, more.length_m,
+                           ((centre_y, more.width_m, 0.0, BARRIER_HEIGHT_M),))
+    for obstacle, crate in zip(self._obstacles, drawn.obstacles):
+      obstacle.set_geometry((crate.x_m, crate.y_m),
+                            (crate.half_length_m, crate.half_width_m,
+                             crate.height_m / 2))
     self._drop_zone.set_position((drawn.drop_x_m, drawn.drop_y_m))
     self._pickup_pad.set_position((drawn.pickup_x_m, drawn.pickup_y_m))
     self._current = drawn
@@ -248,18 +358,45 @@ class TransportArena(composer.Arena):
 
   @property
   def barrier(self):
-    """The `pieces.Barrier` across the hall."""
+    """The first `pieces.Barrier` across the hall."""
     return self._barrier
 
   @property
+  def barriers(self):
+    """Every `pieces.Barrier`, in the order they are passed (along +x)."""
+    return (self._barrier,) + self._more_barriers
+
+  @property
+  def obstacles(self):
+    """The crates on the floor (`pieces.Obstacle`)."""
+    return self._obstacles
+
+  @property
   def openings(self):
-    """The barrier's `pieces.Opening`s, in the order they are passed."""
-    return self._barrier.openings
+    """The barriers' `pieces.Opening`s, in the order they are passed."""
+    return tuple(o for barrier in self.barriers for o in barrier.openings)
 
   @property
   def barrier_walls(self):
-    """The barrier's solid geoms: touching one is a wall contact."""
-    return self._barrier.walls
+    """The barriers' solid geoms: touching one is a wall contact."""
+    return tuple(wall for barrier in self.barriers for wall in barrier.walls)
+
+  @property
+  def obstacle_geoms(self):
+    """The crates' geoms."""
+    return tuple(obstacle.geom for obstacle in self._obstacles)
+
+  @property
+  def nominal_barrier_entrances_x_m(self):
+    """Where each barrier is said to stand: its entrance's nominal x."""
+    return (nominal_value(self._layout.corridor_x_m),) + tuple(
+        nominal_value(more.entrance_x_m)
+        for more in self._layout.more_barriers)
+
+  @property
+  def x_range_m(self):
+    """The hall's extent along x, inside its end walls."""
+    return self._x_range_m
 
   @property
   def floor_geoms(self):
@@ -305,17 +442,21 @@ class TransportArena(composer.Arena):
     zone with the brief's uncertainty, the barrier and its approaches, and
     the walls.
     """
-    world, barrier = self._current, self._barrier
+    world = self._current
     before, after = DISTRACTOR_BARRIER_MARGIN_M
-    x_lo, x_hi = ARENA_X_RANGE_M
+    x_lo, x_hi = self._x_range_m
     margin = DISTRACTOR_WALL_MARGIN_M
+    crates = tuple(((c.x_m, c.y_m), float(np.hypot(c.half_length_m,
+                                                   c.half_width_m)))
+                   for c in world.obstacles)
     return KeepClear(
         discs=(((world.pickup_x_m, world.pickup_y_m), pickup_radius_m),
                (tuple(start_xy_m), start_radius_m),
                ((world.drop_x_m, world.drop_y_m),
                 DROP_ZONE_RADIUS_M + drop_uncertainty_m
-                + DISTRACTOR_DROP_MARGIN_M)),
-        band_x_m=(barrier.entrance_x_m - before, barrier.exit_x_m + after),
+                + DISTRACTOR_DROP_MARGIN_M)) + crates,
+        band_x_m=(self._barrier.entrance_x_m - before,
+                  self.barriers[-1].exit_x_m + after),
         area_x_m=(x_lo + margin, x_hi - margin),
         area_y_m=(-ARENA_HALF_WIDTH_M + margin, ARENA_HALF_WIDTH_M - margin))
 

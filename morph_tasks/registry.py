@@ -16,6 +16,7 @@ from dm_control import composer
 from dm_control.composer.variation import distributions
 from dm_control.utils import containers
 
+from arenas.transport import BarrierLayout, ObstacleLayout
 from arenas.transport import PAPER_LAYOUT, TransportArena, random_layout
 from arenas.transport import value_bounds
 from entities import quadcopter
@@ -23,7 +24,8 @@ from entities.payloads import Payload
 from entities.vehicle_geometry import VehicleGeometry
 from morph_tasks import conditions as conditions_lib
 from morph_tasks import environment
-from morph_tasks.transport import Transport
+from morph_tasks import route_checks
+from morph_tasks.transport import TIME_LIMIT_S, Transport
 
 # Paper, Table II: the narrowest corridor passed, per payload.
 PAPER_CORRIDOR_WIDTH_M = {'box': 0.60, 'cylinder': 0.60, 'sphere': 0.69}
@@ -221,8 +223,12 @@ def apply_overrides(layout, **overrides):
 
 def _check_consistent(layout):
   """Cross-checks: pickup before the barrier, drop zone after it, and a
-  window (if any) that every draw lets the carrying vehicle through."""
+  window (if any) that every draw lets the carrying vehicle through; then
+  the slalom's barriers and the crates (`route_checks`)."""
   _check_window(layout)
+  route_checks.check_barriers(layout, LIMITS,
+                              payload_extent_bound_m(layout))
+  route_checks.check_obstacles(layout, LIMITS)
   pickup_hi = value_bounds(layout.pickup_x_m)[1]
   entrance_lo, entrance_hi = value_bounds(layout.corridor_x_m)
   exit_hi = entrance_hi + value_bounds(layout.corridor_length_m)[1]
@@ -317,6 +323,83 @@ def window_any():
                              window_top_m=u(1.8, 2.3))
 
 
+# A slalom's barriers after the first: their time, beyond the paper's
+# mission (a look, a line-up and a passage each).
+TIME_PER_MORE_BARRIER_S = 25.0
+# The crates' world keeps distractors on the floor under every preset.
+CLUTTER_DISTRACTOR_SLOTS = 6
+
+
+def _slalom_layout(layout, more_barriers, side, drop_x_m, hall_end_x_m):
+  return dataclasses.replace(layout, more_barriers=tuple(more_barriers),
+                             slalom_side=side, drop_x_m=drop_x_m,
+                             hall_end_x_m=hall_end_x_m)
+
+
+@add('slalom')
+def slalom_box():
+  """The paper's box through two slits, the second 0.7 m to the side (fixed)."""
+  return _slalom_layout(
+      dataclasses.replace(_paper_layout('box'), corridor_x_m=3.0,
+                          corridor_length_m=0.4, corridor_centre_y_m=0.35,
+                          corridor_width_m=0.7),
+      [BarrierLayout(entrance_x_m=5.6, length_m=0.4, offset_y_m=0.7,
+                     width_m=0.7)],
+      side=-1.0, drop_x_m=6.9, hall_end_x_m=9.0)
+
+
+@add('slalom')
+def slalom_any():
+  """Any payload through two slits offset to a drawn side (procedural)."""
+  u = distributions.Uniform
+  first = dataclasses.replace(random_layout(None), corridor_x_m=u(3.0, 3.2),
+                              corridor_length_m=u(0.3, 0.5),
+                              corridor_centre_y_m=u(-0.3, 0.3))
+  return _slalom_layout(
+      first, [BarrierLayout(entrance_x_m=u(5.75, 5.95), length_m=u(0.3, 0.5),
+                            offset_y_m=u(0.5, 0.9), width_m=u(0.62, 0.9))],
+      side=u(-1.0, 1.0), drop_x_m=u(6.95, 7.2), hall_end_x_m=9.0)
+
+
+@add('cluttered')
+def cluttered_box():
+  """The paper's box world with crates on the way and distractors (fixed)."""
+  crates = (
+      # Under the approach from the start to the pickup.
+      ObstacleLayout(x_m=1.0, y_m=0.0, half_length_m=0.15, half_width_m=0.2,
+                     height_m=0.25),
+      # Beside the start, the pickup and the drop zone.
+      ObstacleLayout(x_m=0.4, y_m=-1.4, half_length_m=0.15,
+                     half_width_m=0.225, height_m=0.2),
+      ObstacleLayout(x_m=1.2, y_m=1.9, half_length_m=0.225, half_width_m=0.15,
+                     height_m=0.25),
+      ObstacleLayout(x_m=5.6, y_m=-1.4, half_length_m=0.2, half_width_m=0.2,
+                     height_m=0.25))
+  return dataclasses.replace(_paper_layout('box'), obstacles=crates,
+                             distractor_slots=CLUTTER_DISTRACTOR_SLOTS)
+
+
+@add('cluttered')
+def cluttered_any():
+  """A procedural world with crates of drawn places and sizes, distractors."""
+  u = distributions.Uniform
+
+  def crate(x_m, y_m):
+    return ObstacleLayout(x_m=x_m, y_m=y_m, half_length_m=u(0.08, 0.15),
+                          half_width_m=u(0.1, 0.25), height_m=u(0.1, 0.22))
+
+  crates = (
+      # Under the approach from the start to the pickup.
+      crate(u(0.97, 1.0), u(-0.3, 0.3)),
+      # Beside the start and the pickup, and beside the drop zone.
+      crate(u(0.0, 0.8), u(-2.2, -1.3)), crate(u(0.0, 0.8), u(1.3, 2.2)),
+      crate(u(4.9, 6.0), u(1.5, 2.3)))
+  # The pickup no nearer the start than 2 m: room for the crate between.
+  return dataclasses.replace(random_layout(None), pickup_x_m=u(2.0, 2.55),
+                             obstacles=crates,
+                             distractor_slots=CLUTTER_DISTRACTOR_SLOTS)
+
+
 ALL = tuple(_TASKS)
 TAGS = tuple(sorted(_TASKS.tags()))
 
@@ -350,7 +433,8 @@ def transport_task(layout, conditions):
       conditions.air_viscosity_pa_s > 0)
   arena = TransportArena(
       layout=layout, scene_variety=conditions.scene_variety,
-      max_distractors=conditions.max_distractors,
+      max_distractors=max(conditions.max_distractors,
+                          int(layout.distractor_slots)),
       ring_marker=conditions.drop_zone_ring_marker)
   vehicle = quadcopter.MorphingQuadcopter(
       rotor_time_constant_s=conditions.data_sheet().rotor_time_constant_s,
@@ -359,7 +443,9 @@ def transport_task(layout, conditions):
       shape=arena.current.payload_shape,
       torsional_friction_m=conditions.payload_torsional_friction_m,
       fluid_drag=fluid_drag)
-  return Transport(arena, vehicle, [payload], conditions=conditions)
+  return Transport(arena, vehicle, [payload], conditions=conditions,
+                   time_limit_s=TIME_LIMIT_S + TIME_PER_MORE_BARRIER_S * len(
+                       layout.more_barriers))
 
 
 def load(name, seed=None, conditions='ideal', **overrides):

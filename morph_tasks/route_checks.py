@@ -1,0 +1,154 @@
+"""Feasibility of a slalom's barriers and of the crates on the floor.
+
+A layout is checked over the whole range of its draws (each field's bounds),
+so every world it can draw is feasible; one that cannot be made so raises a
+ValueError naming what does not fit, before anything is built.
+"""
+
+import numpy as np
+
+from arenas.transport import ARENA_HALF_WIDTH_M, value_bounds
+from morph_tasks.transport import VEHICLE_START_XY_M
+
+# Between one barrier's exit (plus the vehicle's reach, as at the pickup)
+# and the next one's nominal entrance: room for the closed vehicle to stop
+# beyond the exit, turn to the next opening and line up, and for the front
+# camera to see that opening from where it stops (m).
+SLALOM_TURN_ROOM_M = 1.5
+# Where it stops, the next opening must be in the front camera's view
+# (86 degrees across: 1.4 m to each side at 1.5 m), with wall beside it:
+# its centre at most this far sideways from the previous one's (m).
+SLALOM_MAX_OFFSET_M = 1.0
+# Wall beside each opening, and between it and the hall's side walls (m).
+MIN_WALL_BESIDE_M = 0.3
+# The crates keep this clear (m): of the start (the open members' reach
+# on take-off and landing), of the pickup and of the drop zone (the
+# scouting circle and the open members over it, the zone's radius), and of
+# what the front camera looks at before the first barrier up to the last
+# exit (the band across the hall, whose floor it must see plain).
+CRATE_START_CLEARANCE_M = 0.8
+CRATE_PICKUP_CLEARANCE_M = 0.8
+CRATE_DROP_CLEARANCE_M = 0.9
+CRATE_BAND_BEFORE_M = 1.5
+CRATE_BAND_AFTER_M = 0.5
+# Under the carried payload's lowest point at flight height, with room.
+CRATE_HEIGHT_MARGIN_M = 0.1
+
+
+def _bounds(*values):
+  return tuple(value_bounds(v) for v in values)
+
+
+def check_barriers(layout, limits, payload_extent_m):
+  """Raises ValueError unless every draw of the slalom is passable.
+
+  Checked: each barrier far enough after the one before for the vehicle
+  to clear it and line up (`SLALOM_TURN_ROOM_M`), each opening within
+  `SLALOM_MAX_OFFSET_M` of the one before and inside the hall, and the drop
+  zone clear of the last exit.
+  """
+  if not layout.more_barriers:
+    return
+  gap = limits.min_gap_to_barrier_m(payload_extent_m)
+  (entrance_lo, entrance_hi), (length_lo, length_hi) = _bounds(
+      layout.corridor_x_m, layout.corridor_length_m)
+  del length_lo
+  exit_hi = entrance_hi + length_hi
+  centre_lo, centre_hi = value_bounds(layout.corridor_centre_y_m)
+  width_hi = value_bounds(layout.corridor_width_m)[1]
+  reach = max(abs(centre_lo), abs(centre_hi)) + width_hi / 2
+  for k, more in enumerate(layout.more_barriers, start=2):
+    (lo, hi), (_, more_length_hi), (offset_lo, offset_hi), (
+        width_lo, width_hi) = _bounds(more.entrance_x_m, more.length_m,
+                                      more.offset_y_m, more.width_m)
+    needed = exit_hi + gap + SLALOM_TURN_ROOM_M + (hi - lo) / 2
+    if lo < needed:
+      raise ValueError(
+          f'barrier {k}: its entrance (x from {lo:.2f} m) must lie at least '
+          f'{needed:.2f} m along the hall, {gap + SLALOM_TURN_ROOM_M:.2f} m '
+          f'plus half its range after the exit before it (x up to '
+          f'{exit_hi:.2f} m), to clear it, turn and line up')
+    if not 0.0 < offset_lo <= offset_hi <= SLALOM_MAX_OFFSET_M:
+      raise ValueError(
+          f'barrier {k}: offset_y_m from {offset_lo:.2f} to {offset_hi:.2f} '
+          f'm must be within (0, {SLALOM_MAX_OFFSET_M}] m, where the '
+          'vehicle stopped before it sees the opening')
+    if width_lo <= limits.closed_frame_width_m:
+      raise ValueError(
+          f'barrier {k}: width from {width_lo:.2f} m must exceed the closed '
+          f'frame, {limits.closed_frame_width_m:.3f} m')
+    reach += offset_hi
+    if reach + width_hi / 2 + MIN_WALL_BESIDE_M > ARENA_HALF_WIDTH_M:
+      raise ValueError(
+          f'barrier {k}: its opening may reach y = +-{reach + width_hi / 2:.2f}'
+          f' m, leaving less than {MIN_WALL_BESIDE_M} m of wall before the '
+          f'hall side at {ARENA_HALF_WIDTH_M} m')
+    exit_hi = hi + more_length_hi
+  drop_lo = value_bounds(layout.drop_x_m)[0]
+  if exit_hi + gap > drop_lo:
+    raise ValueError(
+        f'the drop zone (x from {drop_lo:.2f} m) must lie at least {gap:.3f} '
+        f'm after the last exit (x up to {exit_hi:.2f} m)')
+  if value_bounds(layout.drop_x_m)[1] + 1.0 > layout.hall_end_x_m:
+    raise ValueError(
+        f'hall_end_x_m={layout.hall_end_x_m} must lie 1 m beyond the drop '
+        'zone, for the vehicle to leave it')
+
+
+def _box_gap_m(box, x_range, y_range):
+  """Least distance between a box (x_lo, x_hi, y_lo, y_hi) and a rectangle."""
+  dx = max(x_range[0] - box[1], box[0] - x_range[1], 0.0)
+  dy = max(y_range[0] - box[3], box[2] - y_range[1], 0.0)
+  return float(np.hypot(dx, dy))
+
+
+def check_obstacles(layout, limits):
+  """Raises ValueError unless every draw keeps every crate out of the way.
+
+  A crate stands lower than the carried payload hangs at flight height
+  (the vehicle flies over it) and clear of the start, the pickup, the drop
+  zone and the band before and through the barriers.
+  """
+  if not layout.obstacles:
+    return
+  highest_top = limits.window_bounds_m(
+      value_bounds(layout.payload_size_m)[1])[0] - CRATE_HEIGHT_MARGIN_M
+  band = (value_bounds(layout.corridor_x_m)[0] - CRATE_BAND_BEFORE_M,
+          _last_exit_hi_m(layout) + CRATE_BAND_AFTER_M)
+  places = (
+      ('the start', ((VEHICLE_START_XY_M[0],) * 2, (VEHICLE_START_XY_M[1],) * 2),
+       CRATE_START_CLEARANCE_M),
+      ('the pickup', _bounds(layout.pickup_x_m, layout.pickup_y_m),
+       CRATE_PICKUP_CLEARANCE_M),
+      ('the drop zone', _bounds(layout.drop_x_m, layout.drop_y_m),
+       CRATE_DROP_CLEARANCE_M))
+  for i, crate in enumerate(layout.obstacles):
+    (x_lo, x_hi), (y_lo, y_hi), (_, hl), (_, hw), (height_lo, height_hi) = (
+        _bounds(crate.x_m, crate.y_m, crate.half_length_m, crate.half_width_m,
+                crate.height_m))
+    box = (x_lo - hl, x_hi + hl, y_lo - hw, y_hi + hw)
+    if not 0.0 < height_lo <= height_hi <= highest_top:
+      raise ValueError(
+          f'crate {i}: height from {height_lo:.2f} to {height_hi:.2f} m must '
+          f'be within (0, {highest_top:.3f}] m, under the carried payload')
+    if box[1] > band[0] and box[0] < band[1]:
+      raise ValueError(
+          f'crate {i} (x from {box[0]:.2f} to {box[1]:.2f} m) must keep out '
+          f'of x = {band[0]:.2f} to {band[1]:.2f} m, before and through '
+          'the barriers')
+    if box[2] < -ARENA_HALF_WIDTH_M or box[3] > ARENA_HALF_WIDTH_M:
+      raise ValueError(f'crate {i} (y from {box[2]:.2f} to {box[3]:.2f} m) '
+                       f'must stand inside the hall, +-{ARENA_HALF_WIDTH_M} m')
+    for what, (x_range, y_range), clearance in places:
+      if _box_gap_m(box, x_range, y_range) < clearance:
+        raise ValueError(f'crate {i} must stand at least {clearance} m '
+                         f'from {what}')
+
+
+def _last_exit_hi_m(layout):
+  exit_hi = sum(value_bounds(v)[1] for v in (layout.corridor_x_m,
+                                             layout.corridor_length_m))
+  for more in layout.more_barriers:
+    exit_hi = sum(value_bounds(v)[1] for v in (more.entrance_x_m,
+                                               more.length_m))
+  return exit_hi
