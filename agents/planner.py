@@ -26,6 +26,7 @@ from agents import beliefs as beliefs_lib
 from agents import grasp as grasp_lib
 from agents import handling
 from agents import placement
+from agents import route as route_lib
 from agents import trajectory
 from agents.planner_parameters import PlannerParameters
 
@@ -40,13 +41,16 @@ class MissionBrief:
   pickup_xy_m: tuple
   drop_xy_m: tuple
   drop_error_m: float = 0.0
+  # Where each barrier stands (nominal entrance x), where there are several.
+  barrier_entrances_x_m: tuple = ()
 
   @classmethod
-  def from_observation(cls, values, drop_error_m=0.0):
-    """From the task's 'mission_brief' observation [x_o, y_o, x_g, y_g]."""
+  def from_observation(cls, values, drop_error_m=0.0, barriers=()):
+    """From the 'mission_brief' [x_o, y_o, x_g, y_g] and 'barrier_brief'."""
     x_o, y_o, x_g, y_g = (float(v) for v in np.ravel(values))
     return cls(pickup_xy_m=(x_o, y_o), drop_xy_m=(x_g, y_g),
-               drop_error_m=float(drop_error_m))
+               drop_error_m=float(drop_error_m), barrier_entrances_x_m=tuple(
+                   float(x) for x in np.ravel(barriers)))
 
 
 PHASES = ('takeoff', 'approach', 'scouting', 'alignment', 'descent', 'grasp',
@@ -145,6 +149,7 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement):
       brief: a `MissionBrief` (nominal pickup_xy_m, drop_xy_m).
     """
     self._brief = brief
+    self.route = route_lib.Route(brief.barrier_entrances_x_m)
     home = np.asarray(home_position, float)
     start = trajectory.rest(home)
     goal = np.array([home[0], home[1], self._p.flight_height_m])
@@ -348,10 +353,10 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement):
       self._view_passage_from(time_s, np.array(
           [view_x, passage.centre_y_m, p.flight_height_m]))
       return
-    # Straight along the centre line until level with the drop zone: the
-    # task keeps the zone clear of the exit, so the turn happens outside.
-    through = np.array([self._brief.drop_xy_m[0], passage.centre_y_m,
-                        self._p.flight_height_m])
+    # Straight along the centre line level with the drop zone (kept clear
+    # of the exit, so the turn happens outside), or short of the next barrier.
+    through = np.array([self.route.leg_end_x_m(self._brief.drop_xy_m[0]),
+                        passage.centre_y_m, self._p.flight_height_m])
     self._enter('passage', time_s,
                 self._move(self._end_state(), through, time_s, carrying=True))
 
@@ -375,6 +380,10 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement):
   def _step_passage(self, time_s, tip_forces_n):
     del tip_forces_n
     if not self._finished(time_s):
+      return
+    if self.route.pass_one():  # The next barrier's opening, looked for.
+      self._passage_looks = 0
+      self._view_passage_from(time_s, self._end_state().position)
       return
     self._through = True
     if self.grasp.status == 'slipped':  # Lost inside: refuse beyond it.

@@ -112,7 +112,8 @@ class ScriptedAgent:
       self.planner.start(time_s, state.position,
                          planner_lib.MissionBrief.from_observation(
                              obs['mission_brief'],
-                             self._data_sheet.drop_zone_brief_error_m))
+                             self._data_sheet.drop_zone_brief_error_m,
+                             barriers=obs.get('barrier_brief', ())))
       self._started = True
     # The cameras' frames are older than the state: look from where the
     # vehicle was when they were taken.

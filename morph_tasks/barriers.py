@@ -40,6 +40,11 @@ class Passages:
             max(hi for _, hi in self._ranges))
 
   @property
+  def x_ranges_m(self):
+    """Each passage's (entrance, exit), in order along +x."""
+    return tuple(self._ranges)
+
+  @property
   def last_exit_x_m(self):
     return self._ranges[-1][1]
 

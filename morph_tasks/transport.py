@@ -158,6 +158,12 @@ class Transport(composer.Task):
         # What the pilot is told: nominal pickup (x, y), drop zone (x, y).
         'mission_brief': observable.Generic(self._brief_observation),
     }
+    if len(self._passages.x_ranges_m) > 1:
+      # Where there are several barriers, where each stands: their
+      # entrances' nominal x, in order (the openings the cameras find).
+      entrances = np.array(arena.nominal_barrier_entrances_x_m)
+      self._task_observables['barrier_brief'] = observable.Generic(
+          lambda physics: entrances.copy())
     for obs in self._task_observables.values():
       obs.enabled = True
     self._progress = Progress()
