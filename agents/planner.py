@@ -370,7 +370,9 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement):
     guess = self.beliefs.passage_guess()
     here = self._end_state().position
     if guess is None:
-      goal = here - np.array([p.passage_search_back_off_m, 0.0, 0.0])
+      # Beyond a barrier, backing off goes toward it: look again from here.
+      back_off = 0.0 if self.route.passed else p.passage_search_back_off_m
+      goal = here - np.array([back_off, 0.0, 0.0])
     else:
       goal = np.array([guess.entrance_x_m - p.passage_view_distance_m
                        + self._passage_looks * p.passage_look_closer_m,
