@@ -348,17 +348,31 @@ def slalom_box():
       side=-1.0, drop_x_m=6.9, hall_end_x_m=9.0)
 
 
-@add('slalom')
-def slalom_any():
-  """Any payload through two slits offset to a drawn side (procedural)."""
+def _slalom_any(entrances_x_m, drop_x_m, hall_end_x_m):
+  """Any payload through slits at drawn entrances after the first, each
+  offset from the one before, the first to a drawn side (procedural)."""
   u = distributions.Uniform
   first = dataclasses.replace(random_layout(None), corridor_x_m=u(3.0, 3.2),
                               corridor_length_m=u(0.3, 0.5),
                               corridor_centre_y_m=u(-0.3, 0.3))
   return _slalom_layout(
-      first, [BarrierLayout(entrance_x_m=u(5.75, 5.95), length_m=u(0.3, 0.5),
-                            offset_y_m=u(0.5, 0.9), width_m=u(0.62, 0.9))],
-      side=u(-1.0, 1.0), drop_x_m=u(6.95, 7.2), hall_end_x_m=9.0)
+      first, [BarrierLayout(entrance_x_m=u(*x), length_m=u(0.3, 0.5),
+                            offset_y_m=u(0.5, 0.9), width_m=u(0.62, 0.9))
+              for x in entrances_x_m],
+      side=u(-1.0, 1.0), drop_x_m=u(*drop_x_m), hall_end_x_m=hall_end_x_m)
+
+
+@add('slalom')
+def slalom_any():
+  """Any payload through two slits, the second offset to a drawn side."""
+  return _slalom_any([(5.75, 5.95)], (6.95, 7.2), hall_end_x_m=9.0)
+
+
+@add('slalom')
+def slalom3_any():
+  """Any payload through three slits, offset to alternating sides."""
+  return _slalom_any([(5.75, 5.95), (8.5, 8.7)], (9.7, 9.95),
+                     hall_end_x_m=11.0)
 
 
 @add('cluttered')

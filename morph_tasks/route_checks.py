@@ -55,8 +55,11 @@ def check_barriers(layout, limits, payload_extent_m):
   del length_lo
   exit_hi = entrance_hi + length_hi
   centre_lo, centre_hi = value_bounds(layout.corridor_centre_y_m)
-  width_hi = value_bounds(layout.corridor_width_m)[1]
-  reach = max(abs(centre_lo), abs(centre_hi)) + width_hi / 2
+  first_reach = max(abs(centre_lo), abs(centre_hi))
+  # The sum of the offsets so far, alternately signed (the opening's centre
+  # from the first one's, to `slalom_side`), as an interval.
+  shift_lo = shift_hi = 0.0
+  sign = 1.0
   for k, more in enumerate(layout.more_barriers, start=2):
     (lo, hi), (_, more_length_hi), (offset_lo, offset_hi), (
         width_lo, width_hi) = _bounds(more.entrance_x_m, more.length_m,
@@ -77,7 +80,12 @@ def check_barriers(layout, limits, payload_extent_m):
       raise ValueError(
           f'barrier {k}: width from {width_lo:.2f} m must exceed the closed '
           f'frame, {limits.closed_frame_width_m:.3f} m')
-    reach += offset_hi
+    if sign > 0:
+      shift_lo, shift_hi = shift_lo + offset_lo, shift_hi + offset_hi
+    else:
+      shift_lo, shift_hi = shift_lo - offset_hi, shift_hi - offset_lo
+    sign = -sign
+    reach = first_reach + max(abs(shift_lo), abs(shift_hi))
     if reach + width_hi / 2 + MIN_WALL_BESIDE_M > ARENA_HALF_WIDTH_M:
       raise ValueError(
           f'barrier {k}: its opening may reach y = +-{reach + width_hi / 2:.2f}'

@@ -17,7 +17,8 @@ from arenas.transport import BarrierLayout, ObstacleLayout
 from morph_tasks import registry
 from morph_tasks import route_checks
 
-FAMILIES = ('slalom_box', 'slalom_any', 'cluttered_box', 'cluttered_any')
+FAMILIES = ('slalom_box', 'slalom_any', 'slalom3_any', 'cluttered_box',
+            'cluttered_any')
 
 
 def _world(name, seed):
@@ -31,7 +32,8 @@ def test_each_family_builds_and_is_the_same_world_per_seed(name):
   env, world = _world(name, seed=3)
   arena = env.task._arena  # pylint: disable=protected-access
   slalom = name.startswith('slalom')
-  assert len(arena.barriers) == (2 if slalom else 1)
+  assert len(arena.barriers) == (3 if name == 'slalom3_any' else
+                                  2 if slalom else 1)
   assert len(arena.obstacles) == (0 if slalom else 4)
   _, again = _world(name, seed=3)
   assert again == world
@@ -82,6 +84,8 @@ def _second(**changes):
 @pytest.mark.parametrize('layout, message', [
     (_second(entrance_x_m=4.5), 'turn and line up'),
     (_second(offset_y_m=1.4), 'sees the opening'),
+    (dataclasses.replace(_second(), corridor_centre_y_m=2.2),
+     'wall before the hall side'),
     (_second(width_m=0.3), 'closed frame'),
     (dataclasses.replace(_second(), drop_x_m=6.1), 'after the last exit'),
     (dataclasses.replace(_second(), hall_end_x_m=7.5), 'beyond the drop'),
