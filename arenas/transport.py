@@ -1,4 +1,4 @@
-"""The transport arena: floor, pickup spot, passage barrier, drop zone.
+"""The transport arena: floor, pickup spot, passage barriers, drop zone.
 
 The arena holds its layout as plain numbers or `composer.variation`
 distributions and redraws them in `regenerate(random_state)`, which the task
@@ -230,10 +230,12 @@ def opening_centres_y_m(drawn):
 
 
 class TransportArena(composer.Arena):
-  """A closed hall cut in two by a barrier with one opening through it.
+  """A closed hall cut by a barrier with one opening through it, or more.
 
   The opening is a slit (floor to ceiling) or, if the layout gives its
-  heights, a window.
+  heights, a window. A slalom's further barriers (`more_barriers`) are
+  slits, each offset sideways from the one before; crates (`obstacles`)
+  stand on the floor.
 
   Assembled from pieces (`arenas.pieces`): a floor, the room's walls and
   ceiling, the drop zone, the barrier and the pickup pad. What a

@@ -83,7 +83,8 @@ class Transport(composer.Task):
       arena: a transport arena (`arenas.TransportArena` or any arena with
         its promises: `floor_geoms`, `barrier_walls`, `openings`,
         `drop_zone`, `pickup_pad`, `nominal_pickup_xy_m`, `current` with the
-        payload's fields, `regenerate` and `initialize_scene`).
+        payload's fields, `regenerate` and `initialize_scene`; with several
+        barriers also `nominal_barrier_entrances_x_m`, told to the pilot).
       vehicle: a `MorphingQuadcopter`, built for these conditions.
       payloads: a sequence of one `Payload` (one payload is delivered).
       conditions: a `Conditions` preset or what `conditions.resolve` takes.
