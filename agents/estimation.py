@@ -205,6 +205,10 @@ class StateEstimator:
         np.full(3, attitude_var), np.full(3, gyro_bias ** 2),
         np.full(3, accel_bias ** 2),
         np.full(3, t.initial_external_accel_m_s2 ** 2)])
+    # The same as diagonal matrices: adding one is a single numpy call (the
+    # zeros leave the other elements as they are).
+    self._process_noise = np.diag(self._process_var)
+    self._measurement_noise = np.diag(self._measurement_var)
     # The error-state transition and the measurement matrix; the blocks that
     # change with the state are filled in each step.
     self._phi = np.eye(_N)
@@ -315,7 +319,8 @@ class StateEstimator:
     for before, after in itertools.pairwise(self._samples):
       self._predict(nominal, before, after)
     covariance = self._covariance.copy()
-    covariance.flat[::_N + 1] += (len(self._samples) - 1) * self._process_var
+    if len(self._samples) > 1:
+      covariance += (len(self._samples) - 1) * self._process_noise
     if self._exact_pose:
       nominal.position, nominal.velocity = position.tolist(), velocity.tolist()
       nominal.quaternion = quaternion.tolist()
@@ -387,7 +392,7 @@ class StateEstimator:
     phi[_V, _BA] = -dt * mean_rotation
     phi[_TH, _TH] = np.array(_rotation_floats(step)).reshape(3, 3).T
     covariance[:] = phi @ covariance @ phi.T
-    covariance.flat[::_N + 1] += self._process_var
+    covariance += self._process_noise
 
   def _update(self, position, velocity, quaternion, sample):
     """Fuses the pose of the filter's time and the external acceleration
@@ -413,7 +418,7 @@ class StateEstimator:
     p = self._covariance
     ph = p @ h.T
     innovation = h @ ph
-    innovation.flat[::13] += self._measurement_var
+    innovation += self._measurement_noise
     gain = ph @ np.linalg.inv(innovation)
     correction = gain @ residual
     p -= gain @ ph.T
