@@ -90,9 +90,9 @@ class _DelayedReading(obs_buffer.Buffer):
       self._arrived = pending.popleft()[1]
 
   def insert(self, timestamp, delay, value):
-    self._deliver(timestamp)
-    # A fixed delay on a schedule that moves forward: readings arrive in the
-    # order they were taken.
+    # What has arrived is delivered at the next read, which is never earlier
+    # than this reading's timestamp. A fixed delay on a schedule that moves
+    # forward: readings arrive in the order they were taken.
     arrival = timestamp + delay
     if self._pending and arrival < self._pending[-1][0]:
       raise ValueError(f'a reading arriving at step {arrival} after one '
