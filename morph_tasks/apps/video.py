@@ -230,11 +230,13 @@ class MissionVideo:
 
   def _draw_overlay(self, image, time_s, phase, velocity):
     log = self._task.log
-    grip = log.last('grip_force_n')
+    # Every payload's grip column (one per payload): the held one's counts.
+    grip = sum(log.last(key) or 0.0 for key in log.keys()
+               if key.startswith('grip_force_n'))
     clearance = self._task.min_wall_clearance_m
     lines = [f't {time_s:5.1f} s   {phase or "-"}',
              f'speed {np.linalg.norm(velocity):4.2f} m/s',
-             f'grip {0.0 if grip is None else grip:4.1f} N',
+             f'grip {grip:4.1f} N',
              'min wall clearance '
              + ('-' if clearance is None else f'{clearance:.2f} m')]
     band = image[:14 + 18 * len(lines), :230]
