@@ -245,7 +245,7 @@ def draw_xy_path(ax, trace, sketch):
   ax.set_title('overhead X-Y path')
   ax.set_xlabel('x (m)')
   ax.set_ylabel('y (m)')
-  ax.legend(fontsize=6, loc='lower left')
+  ax.legend(fontsize=6, loc='best')
 
 
 STAGE_PHASES = (('approach', 'approach'), ('alignment', 'alignment'),
