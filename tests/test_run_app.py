@@ -36,3 +36,7 @@ def test_metrics_record_the_conditions(tmp_path):
   written = json.loads((tmp_path / 'paper_box' / 'metrics.json').read_text())
   assert written['conditions']['wind_mean_speed_m_s'] == 1.5
   assert written['conditions']['position_noise_m'] == 0.01
+  # The arena's sketch, which the path figures are drawn from.
+  (opening,) = written['arena']['openings']
+  assert opening['width_m'] == 0.45
+  assert (tmp_path / 'paper_box' / 'results.png').stat().st_size > 0
