@@ -435,6 +435,60 @@ class StateEstimator:
     x.external_accel = [a + b for a, b in zip(x.external_accel, c[15:18])]
 
 
+class FloorHeightBias:
+  """The pose source's vertical bias, seen against the floor by depth.
+
+  The pose source's position wanders from the truth by a slow bias (the
+  data sheet's `position_bias_m`, with its time constant), which no fusion
+  with the IMU can remove. Height above the floor, though, the down
+  camera's depth measures outright: the floor plane fitted to a frame puts
+  the camera at its true height (`perception.see_floor`). Their difference
+  is the bias, a first-order Gauss-Markov process here, filtered as a
+  scalar Kalman filter over the frames. Heights the agent flies to (a grasp
+  a few centimetres up the payload's side, a release just over the floor)
+  then hold whatever the bias; under the harsh preset's 5 cm it set the
+  tips on a box's top edge and tipped it out of the cage.
+  """
+
+  def __init__(self, data_sheet, measurement_sigma_m=0.005):
+    # The floor fit's own error: millimetres of depth noise over thousands
+    # of pixels, plus the camera mount's offset and tilt, which the data
+    # sheet leaves out (about 5 mm at 1 m).
+    if not measurement_sigma_m > 0.0:
+      raise ValueError(f'measurement_sigma_m={measurement_sigma_m!r} must be '
+                       'a positive number of metres')
+    self._sigma_m = float(data_sheet.position_bias_m)
+    self._tau_s = float(data_sheet.position_bias_time_constant_s)
+    self._measurement_var = measurement_sigma_m ** 2
+    self.reset()
+
+  @property
+  def active(self):
+    """False when the data sheet's pose source has no bias to estimate."""
+    return self._sigma_m > 0.0
+
+  def reset(self):
+    self.bias_m = 0.0  # Pose height less the true height.
+    self._var = self._sigma_m ** 2
+    self._time_s = None
+
+  def observe(self, time_s, pose_height_m, floor_height_m):
+    """Fuses one frame: the height of a point by the pose estimate and by the
+    floor fit, at the frame's time; returns the bias estimate (m)."""
+    if not self.active:
+      return self.bias_m
+    if self._time_s is not None and self._tau_s > 0.0:
+      decay = math.exp(-max(time_s - self._time_s, 0.0) / self._tau_s)
+      self.bias_m *= decay
+      self._var = (decay * decay * self._var
+                   + self._sigma_m ** 2 * (1.0 - decay * decay))
+    self._time_s = float(time_s)
+    gain = self._var / (self._var + self._measurement_var)
+    self.bias_m += gain * (pose_height_m - floor_height_m - self.bias_m)
+    self._var *= 1.0 - gain
+    return self.bias_m
+
+
 # -- Rotations (quaternions w, x, y, z; rotation vectors in radians) ----------
 # These unpack to Python floats first: on 3- and 4-vectors, numpy's scalar
 # arithmetic costs more than the arithmetic.

@@ -13,10 +13,13 @@ loop:
       timestep = env.step(agent.step(timestep))
 """
 
+import dataclasses
+
 import numpy as np
 
 from agents import control
 from agents import estimation
+from agents import perception
 from agents import perception_marker
 from agents import perception_passage
 from agents import perception_payload
@@ -43,6 +46,7 @@ class ScriptedAgent:
         calibration, gains.for_rotor_lag(data_sheet.rotor_time_constant_s))
     self.estimator = estimation.StateEstimator(
         calibration, data_sheet, control_timestep_s, estimator_tuning)
+    self.height_bias = estimation.FloorHeightBias(data_sheet)
     self.reset()
 
   @classmethod
@@ -59,6 +63,7 @@ class ScriptedAgent:
     self.planner.reset()
     self.controller.reset()
     self.estimator.reset()
+    self.height_bias.reset()
     self.state = None  # The estimator's `VehicleState`.
     self._rotor_forces_n = np.zeros(4)  # Commanded at the last step.
     # The external acceleration fed forward: held while the members touch
@@ -106,7 +111,8 @@ class ScriptedAgent:
     time_s = float(np.asarray(obs['mission_time']).ravel()[0])
     if timestep.first() or not self._started:
       self.reset()
-    state = self.estimator.step(obs, self._rotor_forces_n)
+    state = self._on_floor_heights(
+        self.estimator.step(obs, self._rotor_forces_n))
     self.state = state
     if not self._started:
       self.planner.start(time_s, state.position,
@@ -117,11 +123,13 @@ class ScriptedAgent:
       self._started = True
     # The cameras' frames are older than the state: look from where the
     # vehicle was when they were taken.
-    seen_from = self.estimator.past_state(self._camera_latency_s)
+    pose_seen_from = self.estimator.past_state(self._camera_latency_s)
+    seen_from = self._on_floor_heights(pose_seen_from)
     position, quaternion = seen_from.position, seen_from.quaternion
 
     payload_estimate, passage_estimate, marker_estimate = self._look(
-        obs, position, quaternion, _pose_sigma_m(seen_from))
+        obs, position, quaternion, _pose_sigma_m(seen_from), pose_seen_from,
+        time_s)
     tip_forces = np.asarray(obs[_OBS + 'tip_forces'], float)
     phase_before, grasp_before = self.planner.phase, self.planner.grasp.status
     if grasp_before == 'holding' and self._integral_before_grasp is not None:
@@ -147,6 +155,14 @@ class ScriptedAgent:
         self._dt_s, external_accel_m_s2=self._disturbance_m_s2)
     self._rotor_forces_n = thrusts
     return np.append(thrusts, self.morph_command_rad)
+
+  def _on_floor_heights(self, state):
+    """The state with its height above the floor instead of the pose
+    source's, whose bias the down camera's floor fits have measured."""
+    if not self.height_bias.active:
+      return state
+    return dataclasses.replace(state, position=state.position - np.array(
+        [0.0, 0.0, self.height_bias.bias_m]))
 
   def _free_of_contact(self, tip_forces):
     """Whether what pushes the vehicle now is the air and its own load.
@@ -190,8 +206,14 @@ class ScriptedAgent:
     return float(carried * self.controller.gains.ki_z
                  * self._calibration.mass_kg / GRAVITY_M_S2)
 
-  def _look(self, obs, position, quaternion, pose_sigma_m):
+  def _look(self, obs, position, quaternion, pose_sigma_m, pose_seen_from,
+            time_s):
     """What new camera frames show that the planner wants to know.
+
+    A new down-camera frame also measures the pose source's height bias
+    against the floor (from `pose_seen_from`, the uncorrected state the
+    frame was taken from); the frame is then placed at the corrected
+    height, as the next steps fly.
 
     Returns the payload, passage and drop-zone marker estimates (None where
     no new frame, or nothing, was seen).
@@ -205,6 +227,7 @@ class ScriptedAgent:
       if self._is_new_frame(image, '_last_down_frame'):
         depth = obs[_OBS + 'down_camera_depth']
         camera = self._calibration.down_camera
+        self._measure_height_bias(depth, camera, pose_seen_from, time_s)
         if self.planner.phase == 'release':
           marker = perception_marker.detect_marker(
               image, depth, camera, position, quaternion, brief.drop_xy_m,
@@ -221,6 +244,19 @@ class ScriptedAgent:
             image, obs[_OBS + 'front_camera_depth'],
             self._calibration.front_camera, position, quaternion, **noise)
     return payload, passage, marker
+
+  def _measure_height_bias(self, depth, camera, pose_seen_from, time_s):
+    if not self.height_bias.active:
+      return
+    frame = perception.see_floor(
+        depth, camera, pose_seen_from.position, pose_seen_from.quaternion,
+        self._data_sheet.depth_noise_m_per_m2)
+    if frame is None:
+      return
+    centre, _ = perception.camera_pose(camera, pose_seen_from.position,
+                                       pose_seen_from.quaternion)
+    self.height_bias.observe(time_s - self._camera_latency_s, centre[2],
+                             frame.centre_m[2])
 
   def _is_new_frame(self, frame, attribute):
     """Cameras refresh slower than control; run perception on new frames only."""

@@ -16,6 +16,7 @@ import morph_tasks
 from agents import ScriptedAgent
 from agents import estimation
 from entities import quadcopter
+from entities import sensor_models
 from morph_tasks import conditions
 
 DT_S = 0.02
@@ -305,3 +306,56 @@ class TestTheAgentsEstimator:
     raw_error = np.abs(raw_errors[30:]).max()
     assert raw_error > 0.02
     assert np.abs(errors[30:]).max() < 0.1 * raw_error
+
+
+class TestFloorHeightBias:
+  """The pose source's vertical bias against the down camera's floor fits."""
+
+  def test_follows_a_wandering_bias(self):
+    sheet = conditions.HARSH.data_sheet()
+    random = np.random.RandomState(3)
+    period_s = 1.0 / sheet.down_camera_hz
+    bias = sensor_models.GaussMarkovBias(
+        random, 1, sheet.position_bias_m, sheet.position_bias_time_constant_s,
+        period_s)
+    belief = estimation.FloorHeightBias(sheet)
+    assert belief.active
+    truths, errors = [], []
+    for k in range(150):  # A minute of frames.
+      true_bias = float(bias.steps(1)[0, 0])
+      true_height = 0.8 + 0.1 * math.sin(0.3 * k)
+      floor_height = true_height + 0.005 * random.standard_normal()
+      estimate = belief.observe(k * period_s, true_height + true_bias,
+                                floor_height)
+      truths.append(true_bias)
+      errors.append(estimate - true_bias)
+    errors = np.array(errors[5:])
+    assert _rms(np.array(truths[5:])) > 0.02  # There was a bias to see.
+    assert _rms(errors) < 0.006
+
+  def test_nothing_to_estimate_without_a_bias(self):
+    belief = estimation.FloorHeightBias(conditions.IDEAL.data_sheet())
+    assert not belief.active
+    assert belief.observe(1.0, 0.9, 0.8) == 0.0
+
+  def test_bad_measurement_sigma(self):
+    with pytest.raises(ValueError, match='measurement_sigma_m=0.0'):
+      estimation.FloorHeightBias(conditions.HARSH.data_sheet(), 0.0)
+
+  def test_the_agent_flies_heights_above_the_floor(self):
+    # Under harsh the pose source's height is off by its bias; the agent's
+    # height, corrected by its down camera, is near the truth while it
+    # approaches the pickup and looks for the payload.
+    env = morph_tasks.load('paper_box', seed=1, conditions='harsh')
+    agent = ScriptedAgent.for_env(env)
+    hub = env.physics.bind(env.task.vehicle.body)
+    timestep = env.reset()
+    raw_errors, errors = [], []
+    while float(timestep.observation['mission_time'][0]) < 12.0:
+      action = agent.step(timestep)
+      if float(timestep.observation['mission_time'][0]) > 8.0:
+        raw_errors.append(agent.estimator.state.position[2] - hub.xpos[2])
+        errors.append(agent.state.position[2] - hub.xpos[2])
+      timestep = env.step(action)
+    assert abs(np.mean(raw_errors)) > 0.03
+    assert abs(np.mean(errors)) < 0.3 * abs(np.mean(raw_errors))
