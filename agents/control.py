@@ -474,3 +474,42 @@ def _clip_norm(x, y, limit):
 
 def _wrap(angle_rad):
   return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class TrackingMonitor:
+  """How far the vehicle strays from its reference sideways, as it flies.
+
+  A running RMS of the horizontal error between the reference and the
+  estimated position, with memory `time_constant_s`: what the gusts, the
+  rotor lag and the pose noise leave of the controller's hold, measured
+  rather than assumed. The planner sizes its clearances by it.
+  """
+
+  def __init__(self, time_constant_s=10.0):
+    if not 0.0 < time_constant_s < math.inf:
+      raise ValueError(f'time_constant_s={time_constant_s!r} must be a '
+                       'positive number of seconds')
+    self._time_constant_s = float(time_constant_s)
+    self.reset()
+
+  def reset(self):
+    self._mean_square_m2 = 0.0
+    self._weight = 0.0  # Share of a full memory seen so far, 0 to 1.
+
+  @property
+  def rms_m(self):
+    """The RMS horizontal error (m); 0 before anything was flown."""
+    if not self._weight:
+      return 0.0
+    return math.sqrt(self._mean_square_m2 / self._weight)
+
+  def update(self, reference_xy_m, position_xy_m, dt_s):
+    """Takes one control step's error into the running RMS."""
+    ex = float(reference_xy_m[0]) - float(position_xy_m[0])
+    ey = float(reference_xy_m[1]) - float(position_xy_m[1])
+    keep = math.exp(-dt_s / self._time_constant_s)
+    # A bias-corrected exponential mean: the weight tells how much of the
+    # memory is filled, so the first seconds are not read as near zero.
+    self._mean_square_m2 = keep * self._mean_square_m2 + (1.0 - keep) * (
+        ex * ex + ey * ey)
+    self._weight = keep * self._weight + (1.0 - keep)

@@ -106,6 +106,9 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement):
     self._placing_again = False  # Picked up in the zone, to place it again.
     self._through = False  # Past the passage.
     self._settle_looks = 0
+    # How far (one sigma, m) the vehicle may stray sideways from its line
+    # in the passage: its tracking and the drift of its position estimate.
+    self.lateral_hold_sigma_m = 0.0
 
   # -- Public state ---------------------------------------------------------
 
@@ -491,8 +494,9 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement):
     open_width = 2 * self._calibration.closing_tip_radius_m[0]
     narrowest = passage.width_m - (self._p.passage_width_sigmas
                                    * passage.width_sigma_m)
-    desired = grasp_lib.desired_footprint_width(
-        open_width, narrowest, self.grasp.parameters.delta_p_m)
+    margin = max(self.grasp.parameters.delta_p_m,
+                 self._p.passage_hold_sigmas * self.lateral_hold_sigma_m)
+    desired = grasp_lib.desired_footprint_width(open_width, narrowest, margin)
     return self.compact_width_m() <= desired
 
 

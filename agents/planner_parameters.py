@@ -62,6 +62,11 @@ class PlannerParameters:
   passage_window: int = 8
   # The passage is taken as narrower than seen by this many of its sigmas.
   passage_width_sigmas: float = 1.0
+  # Each side keeps at least this many of the vehicle's lateral sigmas in
+  # the passage (`lateral_hold_sigma_m`, set by the agent), when more than
+  # the grasp parameters' delta_p: a passage it cannot hold its line
+  # through is refused, not tried.
+  passage_hold_sigmas: float = 2.0
   # The drop zone's marker, looked for from beside the zone (the carried
   # payload hides the floor below), from either side in turn.
   marker_look_offset_m: float = 0.6

@@ -27,6 +27,11 @@ from agents import planner as planner_lib
 
 _OBS = 'quadcopter/'
 GRAVITY_M_S2 = 9.81
+# From the last frames that place the passage to the crossing of its
+# middle: about 1 s of waiting and 3 s of flight (the paper's barrier, seen
+# from 1.2 m). The pose source's bias drifts meanwhile, and the passage,
+# placed by the pose of then, moves with it.
+_SIGHTING_TO_CROSSING_S = 4.0
 
 
 class ScriptedAgent:
@@ -47,6 +52,9 @@ class ScriptedAgent:
     self.estimator = estimation.StateEstimator(
         calibration, data_sheet, control_timestep_s, estimator_tuning)
     self.height_bias = estimation.FloorHeightBias(data_sheet)
+    self.tracking = control.TrackingMonitor()
+    self._drift_sigma_m = _bias_drift_sigma_m(data_sheet,
+                                              _SIGHTING_TO_CROSSING_S)
     self.reset()
 
   @classmethod
@@ -64,6 +72,7 @@ class ScriptedAgent:
     self.controller.reset()
     self.estimator.reset()
     self.height_bias.reset()
+    self.tracking.reset()
     self.state = None  # The estimator's `VehicleState`.
     self._rotor_forces_n = np.zeros(4)  # Commanded at the last step.
     # The external acceleration fed forward: held while the members touch
@@ -132,6 +141,8 @@ class ScriptedAgent:
         time_s)
     tip_forces = np.asarray(obs[_OBS + 'tip_forces'], float)
     phase_before, grasp_before = self.planner.phase, self.planner.grasp.status
+    self.planner.lateral_hold_sigma_m = float(np.hypot(
+        self.tracking.rms_m, self._drift_sigma_m))
     if grasp_before == 'holding' and self._integral_before_grasp is not None:
       self.planner.observe_load(self._carried_mass_kg())
     self.morph_command_rad = self.planner.step(
@@ -143,9 +154,10 @@ class ScriptedAgent:
     if self.planner.phase == 'landed':
       self._rotor_forces_n = np.zeros(4)
       return np.zeros(5)
+    reference = self.reference
     if self._free_of_contact(tip_forces):
       self._disturbance_m_s2 = state.external_accel_m_s2
-    reference = self.reference
+      self.tracking.update(reference.position, state.position, self._dt_s)
     thrusts = self.controller(
         state.position, state.velocity, state.quaternion, state.body_rates,
         control.Reference(position=reference.position,
@@ -265,6 +277,16 @@ class ScriptedAgent:
       return False
     setattr(self, attribute, np.array(frame, copy=True))
     return True
+
+
+def _bias_drift_sigma_m(data_sheet, interval_s):
+  """How far the pose source's Gauss-Markov bias moves in `interval_s`
+  (one sigma, per axis): sigma sqrt(2 (1 - exp(-interval / tau)))."""
+  sigma_m = data_sheet.position_bias_m
+  tau_s = data_sheet.position_bias_time_constant_s
+  if not sigma_m or not tau_s:
+    return 0.0
+  return float(sigma_m * np.sqrt(2.0 * (1.0 - np.exp(-interval_s / tau_s))))
 
 
 def _pose_sigma_m(state):

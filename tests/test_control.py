@@ -452,3 +452,24 @@ class TestClosedLoop:
     flight = _fly(env, _hold((0.0, 0.0, HOVER_HEIGHT_M)), 4.0, morph_fn=morph)
     assert _errors(flight).max() < 0.02
 
+
+
+class TestTrackingMonitor:
+
+  def test_running_rms_of_the_horizontal_error(self):
+    monitor = control.TrackingMonitor(time_constant_s=2.0)
+    assert monitor.rms_m == 0.0
+    # Half a second in, the memory is far from full but the RMS is right.
+    for _ in range(25):
+      monitor.update((1.0, 0.0, 1.5), (0.97, 0.04, 1.2), 0.02)
+    assert monitor.rms_m == pytest.approx(0.05)
+    # And it forgets: ten time constants of a steady hold.
+    for _ in range(1000):
+      monitor.update((1.0, 0.0), (1.0, 0.01), 0.02)
+    assert monitor.rms_m == pytest.approx(0.01, rel=1e-3)
+    monitor.reset()
+    assert monitor.rms_m == 0.0
+
+  def test_bad_time_constant(self):
+    with pytest.raises(ValueError, match='time_constant_s=0'):
+      control.TrackingMonitor(time_constant_s=0)

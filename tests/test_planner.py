@@ -225,6 +225,23 @@ def test_a_wide_passage_known_only_roughly_is_refused(calibration):
   assert not planner._passage_feasible(unsure)
 
 
+
+def test_a_passage_the_vehicle_cannot_hold_its_line_through_is_refused(
+    calibration):
+  """Each side keeps the vehicle's lateral sigmas when more than delta_p."""
+  planner = planner_lib.MissionPlanner(calibration)
+  planner.payload = _payload()
+  passage = PassageEstimate(width_m=0.62, centre_y_m=0.0, entrance_x_m=3.2,
+                            width_sigma_m=0.001)
+  # A steady vehicle (2 cm): delta_p's 5 cm decide, as before.
+  planner.lateral_hold_sigma_m = 0.02
+  assert planner._passage_feasible(passage)
+  # Straying 5 cm (one sigma), it needs 10 cm a side there.
+  planner.lateral_hold_sigma_m = 0.05
+  assert not planner._passage_feasible(passage)
+  wide = dataclasses.replace(passage, width_m=0.75)
+  assert planner._passage_feasible(wide)
+
 INEXACT_BRIEF = planner_lib.MissionBrief(pickup_xy_m=(2.0, 0.0),
                                          drop_xy_m=(5.0, 0.0),
                                          drop_error_m=0.3)
