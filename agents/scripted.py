@@ -222,10 +222,11 @@ class ScriptedAgent:
             time_s):
     """What new camera frames show that the planner wants to know.
 
-    A new down-camera frame also measures the pose source's height bias
-    against the floor (from `pose_seen_from`, the uncorrected state the
-    frame was taken from); the frame is then placed at the corrected
-    height, as the next steps fly.
+    Every new down-camera frame, wanted or not, also measures the pose
+    source's height bias against the floor (from `pose_seen_from`, the
+    uncorrected state the frame was taken from), so the bias is followed
+    through the grasp and the carry too; the frame is then placed at the
+    corrected height, as the next steps fly.
 
     Returns the payload, passage and drop-zone marker estimates (None where
     no new frame, or nothing, was seen).
@@ -234,17 +235,18 @@ class ScriptedAgent:
     noise = dict(depth_noise_m_per_m2=sheet.depth_noise_m_per_m2,
                  pose_sigma_m=pose_sigma_m)
     payload = passage = marker = None
-    if self.planner.wants_down_camera():
+    wants_down = self.planner.wants_down_camera()
+    if wants_down or self.height_bias.active:
       image = obs[_OBS + 'down_camera']
       if self._is_new_frame(image, '_last_down_frame'):
         depth = obs[_OBS + 'down_camera_depth']
         camera = self._calibration.down_camera
         self._measure_height_bias(depth, camera, pose_seen_from, time_s)
-        if self.planner.phase == 'release':
+        if wants_down and self.planner.phase == 'release':
           marker = perception_marker.detect_marker(
               image, depth, camera, position, quaternion, brief.drop_xy_m,
               brief.drop_error_m, **noise)
-        else:
+        elif wants_down:
           payload = perception_payload.detect_payload(
               image, depth, camera, position, quaternion,
               self.planner.payload_search_xy_m,
