@@ -200,11 +200,11 @@ class Scenery:
     return None
 
   def apply(self, physics, draw, floor, side_walls, barrier_walls,
-            payload_geom, light):
-    """Writes `draw` onto the compiled model."""
+            payload_geoms, light):
+    """Writes `draw` onto the compiled model (the payloads look alike)."""
     if draw.look is not None:
       self._apply_look(physics, draw.look, floor, side_walls, barrier_walls,
-                       payload_geom, light)
+                       payload_geoms, light)
     for slot, geom in enumerate(self._distractors):
       bound = physics.bind(geom)
       kind, _, height_m = DISTRACTOR_KINDS[slot % len(DISTRACTOR_KINDS)]
@@ -220,7 +220,7 @@ class Scenery:
       bound.rgba = draw.distractor_rgba[slot]
 
   def _apply_look(self, physics, look, floor, side_walls, barrier_walls,
-                  payload_geom, light):
+                  payload_geoms, light):
 
     def paint(geoms, rgba, finish):
       bound = physics.bind(list(geoms))
@@ -232,7 +232,7 @@ class Scenery:
     paint([floor], look.floor_rgba, look.floor_finish)
     paint(side_walls, look.side_wall_rgba, look.side_wall_finish)
     paint(barrier_walls, look.barrier_rgba, look.barrier_finish)
-    paint([payload_geom], look.payload_rgba, look.payload_finish)
+    paint(payload_geoms, look.payload_rgba, look.payload_finish)
     bound_light = physics.bind(light)
     bound_light.dir = look.light_dir
     bound_light.diffuse = (look.light_diffuse,) * 3

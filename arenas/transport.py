@@ -45,8 +45,50 @@ DISTRACTOR_WALL_MARGIN_M = 0.1
 
 
 @dataclasses.dataclass(frozen=True)
+class PayloadLayout:
+  """One payload's parameters and pickup spot; numbers or variations.
+
+  The first payload's are `WorldLayout`'s own payload and pickup fields;
+  those of any more are `WorldLayout.more_payloads`.
+  """
+  shape: object = 'box'
+  size_m: object = 0.2
+  length_m: object = 0.3
+  mass_kg: object = None  # None: the default mass of the shape drawn.
+  friction: object = 0.9
+  yaw_rad: object = 0.0
+  pickup_x_m: object = X_O_M
+  pickup_y_m: object = 0.0
+
+  def draw(self, base_seed, prefix):
+    """Every field evaluated once, each from a stream of its own (as
+    `WorldLayout.draw`), named `prefix` and the field's name."""
+    values = {}
+    for field in dataclasses.fields(self):
+      field_state = None if base_seed is None else np.random.RandomState(
+          [base_seed, zlib.crc32(f'{prefix}{field.name}'.encode())])
+      value = variation.evaluate(getattr(self, field.name),
+                                 random_state=field_state)
+      values[field.name] = (str(value) if field.name == 'shape'
+                            else None if value is None else float(value))
+    if values['mass_kg'] is None:
+      values['mass_kg'] = DEFAULT_MASS_KG[values['shape']]
+    return PayloadLayout(**values)
+
+  @property
+  def is_fixed(self):
+    return not any(callable(getattr(self, field.name))
+                   for field in dataclasses.fields(self))
+
+
+@dataclasses.dataclass(frozen=True)
 class WorldLayout:
-  """One world's parameters; fields may be numbers or variations."""
+  """One world's parameters; fields may be numbers or variations.
+
+  `more_payloads`: `PayloadLayout`s of payloads beyond the first, each on a
+  pickup pad of its own, delivered after it in this order.
+  `drop_zone_radius_m` is a number: the zone is built to it.
+  """
   payload_shape: object = 'box'
   corridor_width_m: object = 0.60
   corridor_length_m: object = 0.80
@@ -77,6 +119,8 @@ class WorldLayout:
   # Slots for distractors on the floor at least (the conditions may ask
   # for more); each episode shows from none to all of them.
   distractor_slots: int = 0
+  more_payloads: tuple = ()
+  drop_zone_radius_m: float = DROP_ZONE_RADIUS_M
 
   def draw(self, random_state):
     """Every field evaluated once, each from a stream of its own.
@@ -90,6 +134,11 @@ class WorldLayout:
     base_seed = None if random_state is None else random_state.randint(2 ** 31)
     values = {}
     for field in dataclasses.fields(self):
+      if field.name == 'more_payloads':
+        values[field.name] = tuple(
+            p.draw(base_seed, f'more_payloads.{i}.')
+            for i, p in enumerate(self.more_payloads))
+        continue
       field_state = None if base_seed is None else np.random.RandomState(
           [base_seed, zlib.crc32(field.name.encode())])
       value = getattr(self, field.name)
@@ -119,8 +168,19 @@ class WorldLayout:
     return not any(
         callable(getattr(self, field.name)) for field in dataclasses.fields(self)
         if field.name not in _PIECE_FIELDS) and all(
-            piece.is_fixed for name in _PIECE_FIELDS
+            piece.is_fixed for name in _PIECE_FIELDS + ('more_payloads',)
             for piece in getattr(self, name))
+
+  @property
+  def payloads(self):
+    """Every payload's `PayloadLayout`, the first from this layout's own
+    payload and pickup fields."""
+    first = PayloadLayout(
+        shape=self.payload_shape, size_m=self.payload_size_m,
+        length_m=self.payload_length_m, mass_kg=self.payload_mass_kg,
+        friction=self.payload_friction, yaw_rad=self.payload_yaw_rad,
+        pickup_x_m=self.pickup_x_m, pickup_y_m=self.pickup_y_m)
+    return (first, *self.more_payloads)
 
 
 def _draw_fields(layout, random_state):
@@ -238,10 +298,11 @@ class TransportArena(composer.Arena):
   stand on the floor.
 
   Assembled from pieces (`arenas.pieces`): a floor, the room's walls and
-  ceiling, the drop zone, the barrier and the pickup pad. What a
+  ceiling, the drop zone, the barrier and a pickup pad per payload. What a
   task may rely on is what any transport arena promises: `floor_geoms`,
   `barrier_walls`, `openings` (in the order they are to be passed),
-  `drop_zone`, `pickup_pad` and `nominal_pickup_xy_m`.
+  `drop_zone`, `pickup_pads` and `nominal_pickups_xy_m` (one per payload;
+  `pickup_pad` and `nominal_pickup_xy_m` are the first's).
   """
 
   def _build(self, layout=PAPER_LAYOUT, scene_variety=False,
@@ -258,6 +319,10 @@ class TransportArena(composer.Arena):
       name: the MJCF model's name.
     """
     super()._build(name=name)
+    if not isinstance(layout.drop_zone_radius_m, (int, float)) or not (
+        0.1 <= layout.drop_zone_radius_m <= 1.5):
+      raise ValueError(f'drop_zone_radius_m={layout.drop_zone_radius_m!r} '
+                       'must be a number in [0.1, 1.5] m')
     if (layout.window_bottom_m is None) != (layout.window_top_m is None):
       raise ValueError(
           f'window_bottom_m={layout.window_bottom_m!r} and window_top_m='
@@ -291,11 +356,12 @@ class TransportArena(composer.Arena):
                              ARENA_WALL_HEIGHT_M)
     if ring_marker:
       self._drop_zone = pieces.DropZone(
-          DROP_ZONE_RADIUS_M, DROP_MARKER_RING_RGBA,
+          layout.drop_zone_radius_m, DROP_MARKER_RING_RGBA,
           centre_radius_m=DROP_MARKER_INNER_RADIUS_M,
           centre_rgba=DROP_MARKER_CENTRE_RGBA)
     else:
-      self._drop_zone = pieces.DropZone(DROP_ZONE_RADIUS_M, DROP_ZONE_RGBA)
+      self._drop_zone = pieces.DropZone(layout.drop_zone_radius_m,
+                                        DROP_ZONE_RGBA)
     for piece in (self._floor, self._room, self._drop_zone):
       self.attach(piece)
     self._scenery = self._scene = None
@@ -322,6 +388,11 @@ class TransportArena(composer.Arena):
                             for i in range(len(layout.obstacles)))
     for piece in self._more_barriers + self._obstacles:
       self.attach(piece)
+    self._pickup_pads = (self._pickup_pad, *(
+        pieces.PickupPad(name=f'pickup_pad_{k}')
+        for k in range(1, 1 + len(layout.more_payloads))))
+    for pad in self._pickup_pads[1:]:
+      self.attach(pad)
     self._current = None
     self.apply(layout.draw(np.random.RandomState(0)))
 
@@ -346,7 +417,8 @@ class TransportArena(composer.Arena):
                             (crate.half_length_m, crate.half_width_m,
                              crate.height_m / 2))
     self._drop_zone.set_position((drawn.drop_x_m, drawn.drop_y_m))
-    self._pickup_pad.set_position((drawn.pickup_x_m, drawn.pickup_y_m))
+    for pad, payload in zip(self._pickup_pads, drawn.payloads):
+      pad.set_position((payload.pickup_x_m, payload.pickup_y_m))
     self._current = drawn
 
   @property
@@ -422,14 +494,24 @@ class TransportArena(composer.Arena):
 
   @property
   def pickup_pad(self):
-    """The `pieces.PickupPad`: where the payload lies at the start."""
+    """The first `pieces.PickupPad`: where the first payload lies."""
     return self._pickup_pad
 
   @property
+  def pickup_pads(self):
+    """A `pieces.PickupPad` per payload: where each lies at the start."""
+    return self._pickup_pads
+
+  @property
   def nominal_pickup_xy_m(self):
-    """Where the payload is said to be: the centre of its range."""
-    return (nominal_value(self._layout.pickup_x_m),
-            nominal_value(self._layout.pickup_y_m))
+    """Where the first payload is said to be: the centre of its range."""
+    return self.nominal_pickups_xy_m[0]
+
+  @property
+  def nominal_pickups_xy_m(self):
+    """Where each payload is said to be: the centres of their ranges."""
+    return tuple((nominal_value(p.pickup_x_m), nominal_value(p.pickup_y_m))
+                 for p in self._layout.payloads)
 
   @property
   def scenery(self):
@@ -451,18 +533,20 @@ class TransportArena(composer.Arena):
     crates = tuple(((c.x_m, c.y_m), float(np.hypot(c.half_length_m,
                                                    c.half_width_m)))
                    for c in world.obstacles)
+    pickups = tuple(((p.pickup_x_m, p.pickup_y_m), pickup_radius_m)
+                    for p in world.payloads)
     return KeepClear(
-        discs=(((world.pickup_x_m, world.pickup_y_m), pickup_radius_m),
-               (tuple(start_xy_m), start_radius_m),
-               ((world.drop_x_m, world.drop_y_m),
-                DROP_ZONE_RADIUS_M + drop_uncertainty_m
-                + DISTRACTOR_DROP_MARGIN_M)) + crates,
+        discs=pickups[:1] + (
+            (tuple(start_xy_m), start_radius_m),
+            ((world.drop_x_m, world.drop_y_m),
+             world.drop_zone_radius_m + drop_uncertainty_m
+             + DISTRACTOR_DROP_MARGIN_M)) + crates + pickups[1:],
         band_x_m=(self._barrier.entrance_x_m - before,
                   self.barriers[-1].exit_x_m + after),
         area_x_m=(x_lo + margin, x_hi - margin),
         area_y_m=(-ARENA_HALF_WIDTH_M + margin, ARENA_HALF_WIDTH_M - margin))
 
-  def initialize_scene(self, physics, random_state, payload_geom,
+  def initialize_scene(self, physics, random_state, payload_geoms,
                        **keep_clear):
     """Draws this episode's look and clutter onto the compiled model.
 
@@ -476,7 +560,7 @@ class TransportArena(composer.Arena):
     self._scenery.apply(physics, self._scene, floor=self._floor.geoms[0],
                         side_walls=self._room.walls,
                         barrier_walls=self._barrier.walls,
-                        payload_geom=payload_geom, light=self._light)
+                        payload_geoms=payload_geoms, light=self._light)
 
   @property
   def scene(self):

@@ -16,9 +16,10 @@ from morph_tasks import barriers
 from morph_tasks import calibration_error as calibration_error_lib
 from morph_tasks import conditions as conditions_lib
 from morph_tasks import disturbances as disturbances_lib
+from morph_tasks import judging
 from morph_tasks import sensing
 from morph_tasks.episode import EpisodeLog
-from morph_tasks.episode import Progress
+from morph_tasks.episode import RelayProgress
 
 PHYSICS_TIMESTEP_S = 0.004
 CONTROL_TIMESTEP_S = 0.02
@@ -43,13 +44,18 @@ _DIVERGENCE_WARNINGS = np.array([int(mujoco.mjtWarning.mjWARN_BADQACC),
 
 
 class Transport(composer.Task):
-  """Carry a payload from the pickup spot through the passages to the zone.
+  """Carry payloads from their pickup spots through the passages to the zone.
 
   The arena's openings form passages (their distinct x-ranges, passed in
-  order along +x; openings side by side are alternatives). The mission
-  succeeds when the payload, lifted by contact alone, has been carried
-  through every passage, released, lies at rest inside the drop zone
-  and the vehicle has left it, clear and stable. The episode ends there, at
+  order along +x; openings side by side are alternatives). With one
+  payload, the mission succeeds when it, lifted by contact alone, has been
+  carried through every passage, released, lies at rest inside the drop
+  zone and the vehicle has left it, clear and stable (`progress` is an
+  `episode.Progress`). With several, each is delivered so in turn (its own
+  `Progress` in `payload_progress`), and the mission succeeds when every
+  one lies at rest in the zone at once and the vehicle has left them all
+  (`progress` is an `episode.RelayProgress`); the vehicle flies back
+  through the passages between deliveries. The episode ends there, at
   the time limit, or at the first failure, whose `progress.failure_reason`
   is one of:
 
@@ -59,9 +65,13 @@ class Transport(composer.Task):
   - `bypassed_passage`: the vehicle or the payload was within a passage's
     x-range outside all its openings (beside one in y, above or below it):
     the passage is judged by where they cross, not by x alone.
-  - `payload_dropped`: the payload, once lifted, left the cage before it was
+  - `payload_dropped`: a payload, once lifted, left the cage before it was
     through the last passage: out of contact with the vehicle and on the floor,
     or falling away from the vehicle.
+
+  The observation `mission_brief` is what the pilot is told: each payload's
+  nominal pickup (x, y), then the drop zone's centre (x, y); with one
+  payload, [x_o, y_o, x_g, y_g].
   """
 
   def __init__(self, arena, vehicle, payloads,
@@ -82,11 +92,13 @@ class Transport(composer.Task):
     Args:
       arena: a transport arena (`arenas.TransportArena` or any arena with
         its promises: `floor_geoms`, `barrier_walls`, `openings`,
-        `drop_zone`, `pickup_pad`, `nominal_pickup_xy_m`, `current` with the
-        payload's fields, `regenerate` and `initialize_scene`; with several
-        barriers also `nominal_barrier_entrances_x_m`, told to the pilot).
+        `drop_zone`, `pickup_pads` and `nominal_pickups_xy_m` (one per
+        payload), `current` with `payloads` (each payload's fields),
+        `regenerate` and `initialize_scene`; with several barriers also
+        `nominal_barrier_entrances_x_m`, told to the pilot).
       vehicle: a `MorphingQuadcopter`, built for these conditions.
-      payloads: a sequence of one `Payload` (one payload is delivered).
+      payloads: a sequence of `Payload`s, one for each of the arena's
+        pickup pads, delivered in this order.
       conditions: a `Conditions` preset or what `conditions.resolve` takes.
       time_limit_s: episode length (s).
       physics_timestep_s: MuJoCo's step (s).
@@ -104,12 +116,13 @@ class Transport(composer.Task):
         than the vehicle has left the cage (default 1.0 m/s).
 
     Raises:
-      ValueError: not exactly one payload, or an arena with no opening.
+      ValueError: no payload, not one for each of the arena's pickup pads,
+        or an arena with no opening.
     """
     payloads = tuple(payloads)
-    if len(payloads) != 1:
-      raise ValueError(f'payloads: {len(payloads)} given; this task delivers '
-                       'exactly one')
+    if not payloads or len(payloads) != len(arena.pickup_pads):
+      raise ValueError(f'payloads: {len(payloads)} given; the arena has '
+                       f'{len(arena.pickup_pads)} pickup pads, one for each')
     # The openings as built; each episode takes them as its walls stand.
     self._passages = barriers.Passages(arena.openings)
     self._conditions = conditions_lib.resolve(conditions)
@@ -117,7 +130,8 @@ class Transport(composer.Task):
     self._drawn_for_mjcf = False
     self._brief_drop_offset_m = (0.0, 0.0)
     c = self._conditions
-    self._arena, self._vehicle, self._payload = arena, vehicle, payloads[0]
+    self._arena, self._vehicle = arena, vehicle
+    self._payloads, self._payload = payloads, payloads[0]
     self._max_tilt_rad = max_tilt_rad
     self._lifted_clearance_m = lifted_clearance_m
     self._at_rest_speed_m_s = at_rest_speed_m_s
@@ -129,15 +143,25 @@ class Transport(composer.Task):
     # Rolling friction where a payload rolls, on the floor: an explicit pair
     # with MuJoCo's rolling friction (condim 6) replaces that pair's dynamic
     # contact; the grasp's contacts keep condim 4, cheaper to solve.
-    self._payload_floor_pair = None
+    self._payload_floor_pairs = [None] * len(payloads)
     if c.payload_rolling_friction_m > 0:
-      self._payload_floor_pair = self._arena.mjcf_model.contact.add(
-          'pair', geom1=self._payload.geom, geom2=self._arena.floor_geoms[0])
+      self._payload_floor_pairs = [
+          self._arena.mjcf_model.contact.add(
+              'pair', geom1=p.geom, geom2=self._arena.floor_geoms[0])
+          for p in payloads]
     # The model built now is then the first episode's, if the world is fixed.
     self._fit_payload_to_world()
     self._arena.add_free_entity(self._vehicle)
-    self._arena.add_free_entity(self._payload)
-    self._arena.drop_zone.register_geoms(self._payload.geom)
+    for payload in payloads:
+      self._arena.add_free_entity(payload)
+    self._arena.drop_zone.register_geoms(*(p.geom for p in payloads))
+    self._judges = tuple(
+        judging.PayloadJudge(
+            payload, self._arena.drop_zone, key=str(k) if k else '',
+            lifted_clearance_m=lifted_clearance_m,
+            at_rest_speed_m_s=at_rest_speed_m_s,
+            exit_distance_m=exit_distance_m, drop_speed_m_s=drop_speed_m_s)
+        for k, payload in enumerate(payloads))
     self._time_limit_s = time_limit_s
     self.set_timesteps(control_timestep=control_timestep_s,
                        physics_timestep=physics_timestep_s)
@@ -156,7 +180,7 @@ class Transport(composer.Task):
     self._task_observables = {
         'mission_time': observable.Generic(lambda physics: np.array(
             [physics.data.time])),
-        # What the pilot is told: nominal pickup (x, y), drop zone (x, y).
+        # What the pilot is told: nominal pickups (x, y), drop zone (x, y).
         'mission_brief': observable.Generic(self._brief_observation),
     }
     if len(self._passages.x_ranges_m) > 1:
@@ -167,7 +191,7 @@ class Transport(composer.Task):
           lambda physics: entrances.copy())
     for obs in self._task_observables.values():
       obs.enabled = True
-    self._progress = Progress()
+    self._new_progress()
     self._log = None
     self._brief_array = None
 
@@ -175,7 +199,8 @@ class Transport(composer.Task):
     del physics
     if self._brief_array is None:  # Once per episode: the world is fixed.
       brief = self.mission_brief()
-      self._brief_array = np.array(brief['pickup_xy_m'] + brief['drop_xy_m'])
+      self._brief_array = np.array(
+          sum(brief['pickups_xy_m'], ()) + brief['drop_xy_m'])
     return self._brief_array.copy()
 
   # -- Composition ----------------------------------------------------------
@@ -194,7 +219,13 @@ class Transport(composer.Task):
 
   @property
   def payload(self):
+    """The first payload (the only one of a one-payload task)."""
     return self._payload
+
+  @property
+  def payloads(self):
+    """Every payload, in the order they are delivered."""
+    return self._payloads
 
   @property
   def calibration(self):
@@ -244,17 +275,33 @@ class Transport(composer.Task):
     The metrics measure against the true centre.
 
     Returns:
-      {'pickup_xy_m': (x_o, y_o), 'drop_xy_m': (x_g, y_g)}.
+      {'pickup_xy_m': (x_o, y_o) of the first payload, 'pickups_xy_m': one
+      (x_o, y_o) per payload, 'drop_xy_m': (x_g, y_g)}.
     """
     drop_x, drop_y = self._arena.drop_zone.xy_m
+    pickups = tuple(tuple(float(v) for v in xy)
+                    for xy in self._arena.nominal_pickups_xy_m)
     return dict(
-        pickup_xy_m=tuple(self._arena.nominal_pickup_xy_m),
+        pickup_xy_m=pickups[0], pickups_xy_m=pickups,
         drop_xy_m=(drop_x + self._brief_drop_offset_m[0],
                    drop_y + self._brief_drop_offset_m[1]))
 
   @property
   def progress(self):
+    """The mission's progress: `episode.Progress` with one payload,
+    `episode.RelayProgress` with several."""
     return self._progress
+
+  @property
+  def payload_progress(self):
+    """Each payload's `episode.Progress`, in delivery order."""
+    return tuple(judge.progress for judge in self._judges)
+
+  def _new_progress(self):
+    for judge in self._judges:
+      judge.initialize_episode(self._arena.openings)
+    self._progress = (self._judges[0].progress if len(self._judges) == 1
+                      else RelayProgress(self.payload_progress))
 
   @property
   def log(self):
@@ -271,20 +318,21 @@ class Transport(composer.Task):
     self._fit_payload_to_world()
 
   def _fit_payload_to_world(self):
-    """Gives the payload the current world's shape, size, mass, friction."""
-    world = self._arena.current
-    self._payload.set_parameters(
-        shape=world.payload_shape, size_m=world.payload_size_m, length_m=world.payload_length_m,
-        mass_kg=world.payload_mass_kg,
-        friction=world.payload_friction)
-    if self._payload_floor_pair is not None:
-      c, friction = self._conditions, world.payload_friction
-      # A box lies on a face and cannot roll: its four corner contacts skip
-      # the rolling dimensions, which would only cost solver time.
-      self._payload_floor_pair.set_attributes(
-          condim=6 if world.payload_shape in ROLLING_PAYLOAD_SHAPES else 4,
-          friction=(friction, friction, c.payload_torsional_friction_m,
-                    c.payload_rolling_friction_m, c.payload_rolling_friction_m))
+    """Gives each payload the current world's shape, size, mass, friction."""
+    for payload, pair, drawn in zip(self._payloads, self._payload_floor_pairs,
+                                    self._arena.current.payloads):
+      payload.set_parameters(
+          shape=drawn.shape, size_m=drawn.size_m, length_m=drawn.length_m,
+          mass_kg=drawn.mass_kg, friction=drawn.friction)
+      if pair is not None:
+        c, friction = self._conditions, drawn.friction
+        # A box lies on a face and cannot roll: its four corner contacts
+        # skip the rolling dimensions, which would only cost solver time.
+        pair.set_attributes(
+            condim=6 if drawn.shape in ROLLING_PAYLOAD_SHAPES else 4,
+            friction=(friction, friction, c.payload_torsional_friction_m,
+                      c.payload_rolling_friction_m,
+                      c.payload_rolling_friction_m))
 
   def initialize_episode(self, physics, random_state):
     # A fixed world is compiled once and skips `initialize_episode_mjcf`
@@ -297,39 +345,40 @@ class Transport(composer.Task):
     self._sensors.initialize_episode(drawn)
     self._brief_drop_offset_m = sensing.brief_drop_offset_m(drawn)
     self._arena.initialize_scene(
-        physics, drawn.stream('scene'), self._payload.geom,
+        physics, drawn.stream('scene'), [p.geom for p in self._payloads],
         start_xy_m=VEHICLE_START_XY_M,
         start_radius_m=self._calibration.open_reach_m + 0.3,
         # SPEC: 0.6 m from the pickup; and clear of the open members there.
         pickup_radius_m=max(0.6, self._calibration.open_reach_m + 0.15),
         drop_uncertainty_m=drawn.drop_zone_brief_error_m)
-    world = self._arena.current
     self._vehicle.set_pose(
         physics, position=(*VEHICLE_START_XY_M, self._standing_height_m),
         quaternion=(1.0, 0.0, 0.0, 0.0))
     self._vehicle.set_velocity(physics, velocity=np.zeros(3),
                                angular_velocity=np.zeros(3))
     physics.bind(self._vehicle.joints).qpos = 0.0
-    half_yaw = world.payload_yaw_rad / 2
-    pickup_x, pickup_y = self._arena.pickup_pad.xy_m
-    self._payload.set_pose(
-        physics,
-        # A hair above the floor, so it settles instead of starting in contact.
-        position=(pickup_x, pickup_y,
-                  self._payload.resting_height_m + 1e-3),
-        quaternion=(np.cos(half_yaw), 0.0, 0.0, np.sin(half_yaw)))
-    self._payload.set_velocity(physics, velocity=np.zeros(3),
-                               angular_velocity=np.zeros(3))
+    for payload, pad, fields in zip(self._payloads, self._arena.pickup_pads,
+                                    self._arena.current.payloads):
+      half_yaw = fields.yaw_rad / 2
+      pickup_x, pickup_y = pad.xy_m
+      payload.set_pose(
+          physics,
+          # A hair above the floor, so it settles instead of starting in
+          # contact.
+          position=(pickup_x, pickup_y, payload.resting_height_m + 1e-3),
+          quaternion=(np.cos(half_yaw), 0.0, 0.0, np.sin(half_yaw)))
+      payload.set_velocity(physics, velocity=np.zeros(3),
+                           angular_velocity=np.zeros(3))
     # This episode's air and rotors, and the true vehicle (not its sheet).
     self._disturbances.initialize_episode(physics, drawn)
     self._calibration_error.initialize_episode(physics, drawn)
-    self._progress = Progress()
+    # The openings as the walls stand this episode.
+    self._passages = barriers.Passages(self._arena.openings)
+    self._new_progress()
     self._log = EpisodeLog()
     self._wall_touching = False
     self._wall_contacts = 0
     self._wall_clearance.min_m = np.inf  # Bound in `after_compile`.
-    # The openings as the walls stand this episode.
-    self._passages = barriers.Passages(self._arena.openings)
 
   def after_compile(self, physics, random_state):
     self._bind(physics)
@@ -339,7 +388,6 @@ class Transport(composer.Task):
     model = physics.model
     self._vehicle_body = physics.bind(self._vehicle.body)
     self._tip_points = physics.bind(self._vehicle.tip_points)
-    self._payload_geom = physics.bind(self._payload.geom)
     self._vehicle_geom_ids = np.array([
         model.name2id(g.full_identifier, 'geom')
         for g in self._vehicle.mjcf_model.find_all('geom')])
@@ -347,7 +395,6 @@ class Transport(composer.Task):
         model.name2id(g.full_identifier, 'geom')
         for g in self._vehicle.mjcf_model.find_all('geom')
         if not g.name.startswith(('proximal', 'distal', 'tip'))])
-    self._payload_geom_id = int(self._payload_geom.element_id)
     self._wall_geom_ids = np.array([
         model.name2id(w.full_identifier, 'geom')
         for w in self._arena.barrier_walls])
@@ -356,21 +403,20 @@ class Transport(composer.Task):
     self._disturbances.bind(
         physics, floor_height_m=float(model.geom_pos[self._floor_geom_id, 2]))
     self._calibration_error.bind(physics)
-    self._mover_geom_ids = np.append(self._vehicle_geom_ids,
-                                     self._payload_geom_id)
-    self._contact_wrench = np.zeros(6)
     # Raw indices, so the hooks read MjData arrays without bindings.
     self._vehicle_body_id = int(self._vehicle_body.element_id)
     self._tip_point_ids = np.array(self._tip_points.element_id)
+    payload_ids = [judge.bind(physics, self._vehicle_body_id,
+                              self._vehicle_geom_ids, self._floor_geom_id)
+                   for judge in self._judges]
+    self._mover_geom_ids = np.append(self._vehicle_geom_ids, payload_ids)
     # Sets of geom pairs (both orders): a contact is classified by a set
     # lookup, not np.isin. For the few contacts there are, set operations on
     # Python tuples beat numpy's per-call overhead several times over.
-    floor, payload = [self._floor_geom_id], [self._payload_geom_id]
-    self._wall_mover_pairs = _pair_set(self._wall_geom_ids,
-                                       self._mover_geom_ids)
-    self._payload_floor_pairs = _pair_set(payload, floor)
-    self._payload_vehicle_pairs = _pair_set(payload, self._vehicle_geom_ids)
-    self._hull_floor_pairs = _pair_set(self._hull_geom_ids, floor)
+    self._wall_mover_pairs = judging.pair_set(self._wall_geom_ids,
+                                              self._mover_geom_ids)
+    self._hull_floor_pairs = judging.pair_set(self._hull_geom_ids,
+                                              [self._floor_geom_id])
     self._wall_clearance = barriers.WallClearance(
         physics, self._wall_geom_ids, self._mover_geom_ids)
     # Nothing farther than its reach from the barriers can touch them: x
@@ -379,11 +425,11 @@ class Transport(composer.Task):
     # bounding sphere; the factor of two is margin.
     x_lo, x_hi = barriers.Passages(self._arena.openings).x_range_m
     vehicle_reach = self._calibration.open_reach_m
-    payload_reach = float(physics.model.geom_rbound[self._payload_geom_id])
     self._wall_zone_vehicle_x = (x_lo - 2 * vehicle_reach,
                                  x_hi + 2 * vehicle_reach)
-    self._wall_zone_payload_x = (x_lo - 2 * payload_reach,
-                                 x_hi + 2 * payload_reach)
+    self._wall_zones_payload_x = tuple(
+        (judge.geom_id, x_lo - 2 * judge.reach_m, x_hi + 2 * judge.reach_m)
+        for judge in self._judges)
 
   # -- Hooks ----------------------------------------------------------------
 
@@ -397,18 +443,17 @@ class Transport(composer.Task):
     # comparisons, near it one set operation.
     touching = (self._near_barrier(physics.data.ptr)
                 and not self._wall_mover_pairs.isdisjoint(
-                    _contact_pairs(physics)))
+                    judging.contact_pairs(physics)))
     if touching and not self._wall_touching:
       self._wall_contacts += 1
     self._wall_touching = touching
 
   def _near_barrier(self, data):
-    """Whether the vehicle or the payload is within reach of the barrier."""
+    """Whether the vehicle or a payload is within reach of the barrier."""
     lo, hi = self._wall_zone_vehicle_x
-    payload_lo, payload_hi = self._wall_zone_payload_x
-    return (lo < data.xpos[self._vehicle_body_id, 0] < hi
-            or payload_lo < data.geom_xpos[self._payload_geom_id, 0]
-            < payload_hi)
+    return lo < data.xpos[self._vehicle_body_id, 0] < hi or any(
+        payload_lo < data.geom_xpos[geom_id, 0] < payload_hi
+        for geom_id, payload_lo, payload_hi in self._wall_zones_payload_x)
 
   def after_step(self, physics, random_state):
     data = physics.data.ptr
@@ -416,62 +461,18 @@ class Transport(composer.Task):
     com = data.subtree_com[body].copy()
     tilt = math.acos(min(1.0, max(-1.0, float(data.xmat[body, 8]))))
     tips = data.site_xpos[self._tip_point_ids]  # Fancy indexing: a copy.
-    payload_pos = data.geom_xpos[self._payload_geom_id].copy()
-    contact_pairs = _contact_pairs(physics)
-    contacts = self._contact_summary(contact_pairs)
+    contact_pairs = judging.contact_pairs(physics)
     if self._near_barrier(data):
       self._wall_clearance.update(physics)
-    airborne = (payload_pos[2] > self._payload.resting_height_m
-                + self._lifted_clearance_m and not contacts['payload_floor'])
-    grip_force_n = (self._grip_force_n(physics, contact_pairs)
-                    if contacts['payload_vehicle'] else 0.0)
+    columns = {}
+    for judge in self._judges:
+      columns.update(judge.observe(physics, contact_pairs))
     self._log.append(time_s=float(data.time), hub=data.xpos[body].copy(),
-                     com=com, tilt=tilt, tips=tips, payload=payload_pos,
-                     payload_held=contacts['payload_vehicle'],
-                     payload_airborne=airborne, grip_force_n=grip_force_n)
-    self._update_progress(physics, com, tilt, payload_pos, contacts)
+                     com=com, tilt=tilt, tips=tips, **columns)
+    self._update_progress(physics, com, tilt, contact_pairs)
 
-  def _payload_velocity(self, physics):
-    vel = np.zeros(6)
-    mujoco.mj_objectVelocity(physics.model.ptr, physics.data.ptr,
-                             mujoco.mjtObj.mjOBJ_GEOM, self._payload_geom_id,
-                             vel, 0)
-    return vel[3:]
-
-  def _grip_force_n(self, physics, contact_pairs):
-    """Sum of the normal forces between the payload and the vehicle.
-
-    After the legacy step (mj_step2, then mj_step1) `data.contact` lists this
-    state's contacts but `efc_force` still holds the forces solved for the
-    previous state's, so the two do not match. Solving the constraints for
-    this state makes them agree. The next mj_step2 recomputes every field
-    this solve writes (with the new controls), warm-started from
-    `qacc_warmstart`, which it leaves alone, so the trajectory stays bit for
-    bit the same (tests/test_judging.py). Only while the payload touches the
-    vehicle: once a control step, not every physics step.
-    """
-    model, data = physics.model.ptr, physics.data.ptr
-    mujoco.mj_fwdActuation(model, data)
-    mujoco.mj_fwdAcceleration(model, data)
-    mujoco.mj_fwdConstraint(model, data)
-    total = 0.0
-    for i, pair in enumerate(contact_pairs):
-      if pair not in self._payload_vehicle_pairs:
-        continue
-      mujoco.mj_contactForce(model, data, int(i), self._contact_wrench)
-      total += self._contact_wrench[0]
-    return float(total)
-
-  def _contact_summary(self, contact_pairs):
-    return dict(
-        payload_floor=not self._payload_floor_pairs.isdisjoint(contact_pairs),
-        payload_vehicle=not self._payload_vehicle_pairs.isdisjoint(
-            contact_pairs),
-        hull_floor=not self._hull_floor_pairs.isdisjoint(contact_pairs))
-
-  def _update_progress(self, physics, com, tilt, payload_pos, contacts):
+  def _update_progress(self, physics, com, tilt, contact_pairs):
     progress = self._progress
-    time_s = float(physics.data.ptr.time)
     if progress.failed or progress.success_time_s is not None:
       return
     data = physics.data.ptr
@@ -482,78 +483,41 @@ class Transport(composer.Task):
     if tilt > self._max_tilt_rad:
       progress.crashed, progress.failure_reason = True, 'crash_tilt'
       return
-    if contacts['hull_floor']:
+    if not self._hull_floor_pairs.isdisjoint(contact_pairs):
       progress.crashed, progress.failure_reason = True, 'crash_floor'
       return
-    if (self._passages.outside(data.xpos[self._vehicle_body_id])
-        or self._passages.outside(payload_pos)):
+    if self._passages.outside(data.xpos[self._vehicle_body_id]):
       progress.failure_reason = 'bypassed_passage'
       return
-
-    airborne = self._log.last('payload_airborne')
-    if airborne and contacts['payload_vehicle']:
-      progress.lifted = True
-    if (progress.lifted and not progress.through_passage
-        and not contacts['payload_vehicle']
-        and self._left_the_cage(physics, airborne, contacts)):
-      progress.failure_reason = 'payload_dropped'
-      return
-    if progress.lifted and not progress.through_passage:
-      self._passages.advance(progress, payload_pos[0], airborne)
-    if progress.through_passage and not contacts['payload_vehicle']:
-      progress.released = True
-    in_zone = self._arena.drop_zone.inside(self._payload.geom)
-    at_rest = (progress.released and contacts['payload_floor']
-               and not contacts['payload_vehicle']
-               and math.hypot(*self._payload_velocity(physics))
-               < self._at_rest_speed_m_s)
-    progress.at_rest_in_zone = bool(progress.released and in_zone and at_rest)
-    if progress.at_rest_in_zone:
-      away = math.hypot(com[0] - payload_pos[0],
-                        com[1] - payload_pos[1]) > self._exit_distance_m
-      stable = (tilt < self._exit_max_tilt_rad
-                and com[2] > self._exit_min_altitude_m
-                and math.hypot(*data.cvel[self._vehicle_body_id, 3:])
-                < self._exit_max_speed_m_s)
-      if away and stable:
-        progress.exited = True
-        progress.success_time_s = time_s
-
-  def _left_the_cage(self, physics, airborne, contacts):
-    """Whether a payload out of contact with the vehicle is down or falling."""
-    if contacts['payload_floor'] or not airborne:
-      return True
-    vehicle_vz = physics.data.ptr.cvel[self._vehicle_body_id, 5]
-    return (self._payload_velocity(physics)[2]
-            < vehicle_vz - self._drop_speed_m_s)
+    stable = (tilt < self._exit_max_tilt_rad
+              and com[2] > self._exit_min_altitude_m
+              and math.hypot(*data.cvel[self._vehicle_body_id, 3:])
+              < self._exit_max_speed_m_s)
+    for judge in self._judges:
+      judge.update(physics, com, stable)
+    if (isinstance(progress, RelayProgress) and not progress.failed
+        and all(p.exited and p.at_rest_in_zone
+                for p in progress.payloads)
+        and stable and all(judge.left_by(com) for judge in self._judges)):
+      progress.exited = True
+      progress.success_time_s = float(data.time)
 
   # -- dm_env ---------------------------------------------------------------
 
   def get_reward(self, physics):
-    """Stage reached plus progress toward the next one, scaled to [0, 1]."""
+    """Stage reached plus progress toward the next one, scaled to [0, 1].
+
+    The progress within a stage is that of the payload being delivered.
+    """
     progress = self._progress
     if progress.failed:
       return 0.0
     stage, n_stages = progress.stage, len(progress.flags)
     if stage == n_stages:
       return 1.0
-    return float((stage + self._shaping(stage)) / n_stages)
-
-  def _shaping(self, stage):
-    """Progress in [0, 1) within a stage, from distances in the world."""
-    log = self._log
-    drop_x, drop_y = self._arena.drop_zone.xy_m
-    com, payload = log.last('com'), log.last('payload')
-    apart = math.hypot(com[0] - payload[0], com[1] - payload[1])
-    if stage == 0:  # Bring the vehicle over the payload.
-      return 0.9 * math.exp(-apart)
-    if stage in (1, 2):  # Carry it toward and through the passages.
-      target = self._passages.last_exit_x_m
-      return 0.9 * math.exp(-max(0.0, target - payload[0]))
-    if stage in (3, 4):  # Put it into the zone.
-      return 0.9 * math.exp(-math.hypot(payload[0] - drop_x,
-                                        payload[1] - drop_y))
-    return 0.9 * min(1.0, apart / self._exit_distance_m)
+    active = getattr(progress, 'active', 0)
+    shaping = self._judges[active].shaping(self._log.last('com'))
+    return float((stage + shaping) / n_stages)
 
   def should_terminate_episode(self, physics):
     return self._progress.failed or self._progress.exited
@@ -571,14 +535,3 @@ class Transport(composer.Task):
   def min_wall_clearance_m(self):
     clearance = self._wall_clearance.min_m
     return None if not np.isfinite(clearance) else float(clearance)
-
-
-def _pair_set(a_ids, b_ids):
-  """Every (geom, geom) pair with one in a and the other in b, both orders."""
-  pairs = {(int(a), int(b)) for a in a_ids for b in b_ids}
-  return frozenset(pairs | {(b, a) for a, b in pairs})
-
-
-def _contact_pairs(physics):
-  """The (geom1, geom2) of each active contact, as a list of tuples."""
-  return list(map(tuple, physics.data.ptr.contact.geom.tolist()))
