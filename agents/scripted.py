@@ -45,6 +45,7 @@ class ScriptedAgent:
     self._data_sheet = data_sheet
     self._dt_s = control_timestep_s
     self._camera_latency_s = float(data_sheet.camera_latency_s)
+    self._planner_parameters = planner_parameters
     self.planner = planner_lib.MissionPlanner(calibration, planner_parameters)
     # Slower rotors than the gains were made for get slower loops.
     self.controller = control.FlightController(
@@ -103,7 +104,10 @@ class ScriptedAgent:
   @property
   def estimates(self):
     """The agent's beliefs, for comparison with the truth by the runner."""
-    payload, passage = self.planner.payload, self.planner.passage
+    return self._estimates_of(self.planner)
+
+  def _estimates_of(self, planner):
+    payload, passage = planner.payload, planner.passage
     return dict(
         payload_position_xy_m=None if payload is None
         else tuple(float(v) for v in payload.position_xy_m),
@@ -124,11 +128,7 @@ class ScriptedAgent:
         self.estimator.step(obs, self._rotor_forces_n))
     self.state = state
     if not self._started:
-      self.planner.start(time_s, state.position,
-                         planner_lib.MissionBrief.from_observation(
-                             obs['mission_brief'],
-                             self._data_sheet.drop_zone_brief_error_m,
-                             barriers=obs.get('barrier_brief', ())))
+      self._start(time_s, state.position, obs)
       self._started = True
     # The cameras' frames are older than the state: look from where the
     # vehicle was when they were taken.
@@ -175,6 +175,14 @@ class ScriptedAgent:
       return state
     return dataclasses.replace(state, position=state.position - np.array(
         [0.0, 0.0, self.height_bias.bias_m]))
+
+  def _start(self, time_s, position, obs):
+    """Starts the mission from where the vehicle stands, with the brief."""
+    self.planner.start(time_s, position,
+                       planner_lib.MissionBrief.from_observation(
+                           obs['mission_brief'],
+                           self._data_sheet.drop_zone_brief_error_m,
+                           barriers=obs.get('barrier_brief', ())))
 
   def _free_of_contact(self, tip_forces):
     """Whether what pushes the vehicle now is the air and its own load.

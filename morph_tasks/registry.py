@@ -18,8 +18,10 @@ from dm_control.utils import containers
 
 from arenas.transport import BarrierLayout, ObstacleLayout
 from arenas.transport import PAPER_LAYOUT, TransportArena, random_layout
+from arenas.transport import PayloadLayout
 from arenas.transport import value_bounds
 from entities import quadcopter
+from entities.payloads import PAYLOAD_SHAPES
 from entities.payloads import Payload
 from entities.vehicle_geometry import VehicleGeometry
 from morph_tasks import conditions as conditions_lib
@@ -59,6 +61,11 @@ FLIGHT_HEIGHT_M = 1.5
 # A window clears the carrying vehicle by this much above and below: the
 # paper's altitude overshoot (Table II: 0.09 m at most) and tilt, with room.
 WINDOW_CLEARANCE_M = 0.15
+# The open tips, going down around one payload, keep this far from another.
+PAD_CLEARANCE_M = 0.1
+# Relay worlds: a zone wide enough for the payloads side by side, and the
+# time limit of one delivery per payload.
+RELAY_DROP_ZONE_RADIUS_M = 0.55
 
 
 @functools.lru_cache(maxsize=4)
@@ -95,6 +102,13 @@ class VehicleLimits:
         payload_extent_m / 2 + GRASP_ENVELOPE_MARGIN_M
         + calibration.tip_radius_m)
     return calibration.reach_at(theta) + BARRIER_CLEARANCE_M
+
+  def min_pad_separation_m(self, payload_extent_m):
+    """How far apart two pickup pads must lie (m): going down around one
+    payload, the open tips (at the vehicle's open reach) stay clear of
+    another whose longest side is `payload_extent_m`."""
+    return (_calibration(self.geometry).open_reach_m + payload_extent_m / 2
+            + PAD_CLEARANCE_M)
 
   def window_bounds_m(self, payload_height_m):
     """(highest bottom, lowest top) of a window passed at flight height (m).
@@ -155,10 +169,15 @@ def min_gap_to_barrier_m(payload_extent_m):
 
 def payload_extent_bound_m(layout):
   """The longest side any payload of the layout can have (m)."""
-  size_hi = value_bounds(layout.payload_size_m)[1]
-  shape = layout.payload_shape
+  return max(_extent_bound_m(p) for p in layout.payloads)
+
+
+def _extent_bound_m(payload):
+  """The longest side a `PayloadLayout`'s payload can have (m)."""
+  size_hi = value_bounds(payload.size_m)[1]
+  shape = payload.shape
   if shape == 'cylinder' or callable(shape):  # A drawn shape may be one.
-    return max(size_hi, value_bounds(layout.payload_length_m)[1])
+    return max(size_hi, value_bounds(payload.length_m)[1])
   return size_hi
 
 
@@ -229,7 +248,8 @@ def _check_consistent(layout):
   route_checks.check_barriers(layout, LIMITS,
                               payload_extent_bound_m(layout))
   route_checks.check_obstacles(layout, LIMITS)
-  pickup_hi = value_bounds(layout.pickup_x_m)[1]
+  _check_pads(layout)
+  pickup_hi = max(value_bounds(p.pickup_x_m)[1] for p in layout.payloads)
   entrance_lo, entrance_hi = value_bounds(layout.corridor_x_m)
   exit_hi = entrance_hi + value_bounds(layout.corridor_length_m)[1]
   drop_lo = value_bounds(layout.drop_x_m)[0]
@@ -243,6 +263,23 @@ def _check_consistent(layout):
     raise ValueError(
         f'the drop zone (x from {drop_lo:.2f} m) must lie at least '
         f'{gap:.3f} m after the corridor exit (x up to {exit_hi:.2f} m)')
+
+
+def _check_pads(layout):
+  """Every two pickup pads, wherever drawn, far enough apart."""
+  separation = LIMITS.min_pad_separation_m(payload_extent_bound_m(layout))
+  payloads = layout.payloads
+  for i, a in enumerate(payloads):
+    for j in range(i + 1, len(payloads)):
+      b = payloads[j]
+      gaps = [max(0.0, low_b - high_a, low_a - high_b)
+              for (low_a, high_a), (low_b, high_b) in (
+                  (value_bounds(a.pickup_x_m), value_bounds(b.pickup_x_m)),
+                  (value_bounds(a.pickup_y_m), value_bounds(b.pickup_y_m)))]
+      if np.hypot(*gaps) < separation:
+        raise ValueError(
+            f'pickup pads {i} and {j} may lie {np.hypot(*gaps):.2f} m apart;'
+            f' they must be at least {separation:.3f} m apart')
 
 
 _TASKS = containers.TaggedTasks()
@@ -414,6 +451,37 @@ def cluttered_any():
                              distractor_slots=CLUTTER_DISTRACTOR_SLOTS)
 
 
+def _relay_layout(first, *more):
+  """A world with payloads on pads side by side across the hall (`first`
+  and `more` give each one's fields), and a zone wide enough for all."""
+  return dataclasses.replace(
+      first, more_payloads=tuple(more),
+      drop_zone_radius_m=RELAY_DROP_ZONE_RADIUS_M)
+
+
+@add('relay', 'box', 'sphere')
+def relay_mixed():
+  """The paper's world with a box and then a sphere, on pads 1.2 m apart."""
+  first = dataclasses.replace(_paper_layout('sphere'), payload_shape='box',
+                              pickup_y_m=-0.6)
+  return _relay_layout(first, PayloadLayout(shape='sphere', pickup_y_m=0.6))
+
+
+@add('relay', 'procedural')
+def relay_any():
+  """A procedural world with two payloads of drawn shapes on drawn pads."""
+  u = distributions.Uniform
+  first = dataclasses.replace(random_layout(None),
+                              pickup_y_m=u(-0.9, -0.5))
+  second = PayloadLayout(
+      shape=distributions.UniformChoice(PAYLOAD_SHAPES),
+      size_m=first.payload_size_m, length_m=first.payload_length_m,
+      mass_kg=first.payload_mass_kg, friction=first.payload_friction,
+      yaw_rad=first.payload_yaw_rad, pickup_x_m=first.pickup_x_m,
+      pickup_y_m=u(0.5, 0.9))
+  return _relay_layout(first, second)
+
+
 ALL = tuple(_TASKS)
 TAGS = tuple(sorted(_TASKS.tags()))
 
@@ -453,13 +521,14 @@ def transport_task(layout, conditions):
   vehicle = quadcopter.MorphingQuadcopter(
       rotor_time_constant_s=conditions.data_sheet().rotor_time_constant_s,
       fluid_drag=fluid_drag)
-  payload = Payload(
-      shape=arena.current.payload_shape,
-      torsional_friction_m=conditions.payload_torsional_friction_m,
-      fluid_drag=fluid_drag)
-  return Transport(arena, vehicle, [payload], conditions=conditions,
-                   time_limit_s=TIME_LIMIT_S + TIME_PER_MORE_BARRIER_S * len(
-                       layout.more_barriers))
+  payloads = [
+      Payload(shape=drawn.shape,
+              torsional_friction_m=conditions.payload_torsional_friction_m,
+              fluid_drag=fluid_drag, name=f'payload{k}' if k else None)
+      for k, drawn in enumerate(arena.current.payloads)]
+  return Transport(arena, vehicle, payloads, conditions=conditions,
+                   time_limit_s=TIME_LIMIT_S * len(payloads)
+                   + TIME_PER_MORE_BARRIER_S * len(layout.more_barriers))
 
 
 def load(name, seed=None, conditions='ideal', **overrides):

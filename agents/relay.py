@@ -1,0 +1,213 @@
+"""The relay agent: several payloads delivered one after another.
+
+Each payload is a leg flown by the single-payload `MissionPlanner` (take-off
+in place, approach, scouting, grasp, passage, release, exit), with the
+brief of that payload's pickup. The payloads are set down side by side in
+the zone: leg k releases at the zone's centre plus its slot's offset. Between
+legs the vehicle flies back through the passage with its members closed,
+along the centre line it came by, to the viewpoint before the entrance,
+where the next leg takes off in place. The zone's centre the first leg found
+(its marker, under conditions that give the zone only roughly) is the next
+legs' brief.
+
+It sees what the scripted agent sees (SPEC.md section 5); the brief's
+observation lists each payload's nominal pickup (x, y), then the zone's
+centre (x, y).
+"""
+
+import dataclasses
+
+import numpy as np
+
+from agents import planner as planner_lib
+from agents import trajectory
+from agents.scripted import ScriptedAgent
+
+
+@dataclasses.dataclass(frozen=True)
+class RelayParameters:
+  """How the payloads share the zone and how the vehicle flies back."""
+  # The payloads lie side by side across the zone (along y), this far
+  # apart: two payloads 0.3 m either side of the relay tasks' 0.55 m zone's
+  # centre, clear of the tips that release the other.
+  slot_spacing_m: float = 0.6
+  # Back through the passage: the speed and acceleration of the flight,
+  # and a settle at its end before the next leg.
+  return_speed_m_s: float = 0.8
+  return_accel_m_s2: float = 0.6
+  return_settle_s: float = 0.5
+
+
+def slot_offsets_m(count, spacing_m):
+  """The (x, y) offsets from the zone's centre of `count` payloads' slots."""
+  return tuple((0.0, (k - (count - 1) / 2) * spacing_m) for k in range(count))
+
+
+def briefs_from_observation(values, drop_error_m):
+  """One `MissionBrief` per payload from the observation
+  [x_1, y_1, ..., x_n, y_n, x_g, y_g]."""
+  values = [float(v) for v in np.ravel(values)]
+  if len(values) < 4 or len(values) % 2:
+    raise ValueError(f'mission_brief: {len(values)} values; expected a pair '
+                     'per payload and one for the zone')
+  drop = tuple(values[-2:])
+  return tuple(planner_lib.MissionBrief(
+      pickup_xy_m=(values[i], values[i + 1]), drop_xy_m=drop,
+      drop_error_m=float(drop_error_m)) for i in range(0, len(values) - 2, 2))
+
+
+class RelayLeg(planner_lib.MissionPlanner):
+  """The mission planner for one payload, releasing it in its slot."""
+
+  def __init__(self, calibration, parameters, drop_offset_m):
+    self._drop_offset_m = np.asarray(drop_offset_m, float)
+    super().__init__(calibration, parameters)
+
+  def _release_over(self, time_s, target_xy_m, source):
+    """Over the zone's centre (as seen or told) plus this payload's slot."""
+    super()._release_over(
+        time_s, np.asarray(target_xy_m, float) + self._drop_offset_m, source)
+
+  @property
+  def zone_centre_xy_m(self):
+    """Where this leg put the zone's centre (None before its release)."""
+    if self.drop_target_xy_m is None:
+      return None
+    return tuple(self.drop_target_xy_m - self._drop_offset_m)
+
+
+class ReturnFlight:
+  """Back through the passage, members closed, after a delivered payload.
+
+  Two segments planned from where the leg's reference ended: to the point
+  beyond the passage where the leg's carry through it ended (on the
+  passage's centre line, level with the zone), then along that line back
+  through it to the viewpoint the leg judged it from. It looks for nothing
+  and grasps nothing; it has the planner's interface that the scripted
+  agent uses.
+  """
+
+  phase = 'return'
+  done = False
+  abort_reason = None
+  payload = None
+
+  def __init__(self, leg, time_s, parameters):
+    self.grasp = leg.grasp
+    self.passage = leg.passage
+    self.brief = leg.brief
+    self._p = parameters
+    flight = leg.parameters
+    height = flight.flight_height_m
+    centre_y = leg.passage.centre_y_m
+    beyond = np.array([leg.brief.drop_xy_m[0], centre_y, height])
+    self.goal = np.array([
+        leg.passage.entrance_x_m - flight.passage_view_distance_m, centre_y,
+        height])
+    # Closed, the members are narrower than any passage the payload passed.
+    self.grasp.set_open_fraction(time_s, 1.0)
+    first = self._move(leg.reference(time_s), beyond, time_s)
+    self._segments = [first, self._move(first.goal, self.goal,
+                                        first.end_time_s)]
+
+  def _move(self, start, goal, time_s):
+    distance = float(np.linalg.norm(goal - start.position))
+    return trajectory.Quintic(
+        start, goal, time_s,
+        trajectory.duration_for(distance, self._p.return_speed_m_s,
+                                self._p.return_accel_m_s2, minimum_s=1.5),
+        goal_yaw_rad=0.0)
+
+  @property
+  def payload_search_xy_m(self):
+    return None
+
+  def finished(self, time_s):
+    """Whether it has arrived and settled at `goal`."""
+    return time_s >= self._segments[-1].end_time_s + self._p.return_settle_s
+
+  def reference(self, time_s):
+    segment = next((s for s in self._segments if time_s <= s.end_time_s),
+                   self._segments[-1])
+    return segment.sample(time_s)
+
+  def wants_down_camera(self):
+    return False
+
+  def wants_front_camera(self):
+    return False
+
+  def observe_load(self, carried_mass_kg):
+    del carried_mass_kg
+
+  def step(self, time_s, payload_estimate, passage_estimate, tip_forces_n,
+           marker_estimate=None):
+    del payload_estimate, passage_estimate, marker_estimate
+    return self.grasp.command(time_s, tip_forces_n)
+
+
+class RelayAgent(ScriptedAgent):
+  """The scripted agent, one leg per payload, flying back between legs."""
+
+  def __init__(self, calibration, data_sheet, control_timestep_s,
+               relay_parameters=RelayParameters(), **kwargs):
+    self._relay = relay_parameters
+    self._legs = []
+    self._briefs = ()
+    super().__init__(calibration, data_sheet, control_timestep_s, **kwargs)
+
+  def reset(self):
+    if self._legs:  # A planner to reset until the next start replaces it.
+      self.planner = self._legs[0]
+    self._legs = []
+    self._briefs = ()
+    super().reset()
+
+  @property
+  def payload_index(self):
+    """The payload being delivered (during a return flight, the last one)."""
+    return max(0, len(self._legs) - 1)
+
+  @property
+  def leg_estimates(self):
+    """Each leg's beliefs so far, as `ScriptedAgent.estimates`, per payload."""
+    return [self._estimates_of(leg) for leg in self._legs]
+
+  @property
+  def done(self):
+    if self.abort_reason:
+      return self.planner.done
+    return self.planner.done and len(self._legs) == len(self._briefs)
+
+  def _start(self, time_s, position, obs):
+    self._briefs = briefs_from_observation(
+        obs['mission_brief'], self._data_sheet.drop_zone_brief_error_m)
+    self._start_leg(time_s, position, self._briefs[0])
+
+  def _start_leg(self, time_s, position, brief):
+    offsets = slot_offsets_m(len(self._briefs), self._relay.slot_spacing_m)
+    self.planner = RelayLeg(self._calibration, self._planner_parameters,
+                            offsets[len(self._legs)])
+    self._legs.append(self.planner)
+    self.planner.start(time_s, position, brief)
+
+  def step(self, timestep):
+    action = super().step(timestep)
+    time_s = float(np.asarray(
+        timestep.observation['mission_time']).ravel()[0])
+    planner = self.planner
+    if isinstance(planner, RelayLeg) and planner.phase == 'done' and len(
+        self._legs) < len(self._briefs):
+      self.planner = ReturnFlight(planner, time_s, self._relay)
+    elif isinstance(planner, ReturnFlight) and planner.finished(time_s):
+      self._start_leg(time_s, planner.goal, self._next_brief())
+    return action
+
+  def _next_brief(self):
+    """The next payload's brief, with the zone where the first leg found it."""
+    brief = self._briefs[len(self._legs)]
+    first = self._legs[0]
+    if first.drop_source != 'marker':
+      return brief
+    return dataclasses.replace(brief, drop_xy_m=first.zone_centre_xy_m,
+                               drop_error_m=0.0)
