@@ -20,14 +20,15 @@ from morph_tasks.episode import Progress
 class PayloadJudge:
   """One payload's progress: its contacts, its passages, its stages.
 
-  The thresholds are the task's (see `Transport`); `key` names this
-  payload's columns in the episode log.
+  The thresholds are the task's (see `Transport`); `index` is the
+  payload's place in the delivery order, which names its columns in the
+  episode log (`log_column`).
   """
 
-  def __init__(self, payload, drop_zone, key, lifted_clearance_m,
+  def __init__(self, payload, drop_zone, index, lifted_clearance_m,
                at_rest_speed_m_s, exit_distance_m, drop_speed_m_s):
     self.payload = payload
-    self.key = key
+    self.index = index
     self._drop_zone = drop_zone
     self._lifted_clearance_m = lifted_clearance_m
     self._at_rest_speed_m_s = at_rest_speed_m_s
@@ -76,8 +77,7 @@ class PayloadJudge:
             self.column('grip_force_n'): grip_force_n}
 
   def column(self, name):
-    """This payload's name for a log column: the first payload's is plain."""
-    return name if not self.key else f'{name}_{self.key}'
+    return log_column(name, self.index)
 
   def _grip_force_n(self, physics, contact_pairs):
     """Sum of the normal forces between the payload and the vehicle.
@@ -173,6 +173,12 @@ class PayloadJudge:
       return 0.9 * math.exp(-math.hypot(payload[0] - drop_x,
                                         payload[1] - drop_y))
     return 0.9 * min(1.0, apart / self._exit_distance_m)
+
+
+def log_column(name, index):
+  """Payload `index`'s name for a log column: the first payload's is plain,
+  so one-payload logs read as they always have."""
+  return name if index == 0 else f'{name}_{index}'
 
 
 def pair_set(a_ids, b_ids):

@@ -124,3 +124,19 @@ def relative_error_pct(estimate, truth):
   if estimate is None or truth is None or truth == 0:
     return None
   return float(abs(estimate - truth) / abs(truth) * 100.0)
+
+
+def crossings(x_m, entrance_x_m, exit_x_m):
+  """(forward, back): how often a path of x (m) went through [entrance,
+  exit] along +x and along -x, each counted once it is out the other side."""
+  forward = backward = 0
+  side = None  # -1 before the entrance, +1 past the exit.
+  for x in np.asarray(x_m, float):
+    now = -1 if x < entrance_x_m else 1 if x > exit_x_m else None
+    if now is None:
+      continue
+    if side is not None and now != side:
+      forward += now > side
+      backward += now < side
+    side = now
+  return int(forward), int(backward)

@@ -157,7 +157,7 @@ class Transport(composer.Task):
     self._arena.drop_zone.register_geoms(*(p.geom for p in payloads))
     self._judges = tuple(
         judging.PayloadJudge(
-            payload, self._arena.drop_zone, key=str(k) if k else '',
+            payload, self._arena.drop_zone, index=k,
             lifted_clearance_m=lifted_clearance_m,
             at_rest_speed_m_s=at_rest_speed_m_s,
             exit_distance_m=exit_distance_m, drop_speed_m_s=drop_speed_m_s)

@@ -66,10 +66,10 @@ def fly(task_name, seed, overrides, output_dir, video=False,
   Returns:
     (the `EpisodeResult`, the `ArenaSketch` of its world).
   """
-  from agents import ScriptedAgent  # pylint: disable=g-import-not-at-top
+  from agents import agent_for  # pylint: disable=g-import-not-at-top
   env = registry.load(task_name, seed=seed, conditions=conditions,
                       **overrides)
-  agent = ScriptedAgent.for_env(env)
+  agent = agent_for(env)
   episode_dir = os.path.join(output_dir, task_name)
   os.makedirs(episode_dir, exist_ok=True)
   writer, cameras = None, []
@@ -120,7 +120,24 @@ def fly(task_name, seed, overrides, output_dir, video=False,
                task_name, m['success'], m['failure_reason'],
                m['mission_time_s'], m['rms_position_error_m'] or float('nan'),
                m['final_drop_error_m'])
+  for k, payload in enumerate(m.get('payloads', ())):
+    logging.info(
+        '  payload %d (%s): delivered=%s at %s s, drop error %.3f m from '
+        'the zone centre, grasp force %s N, position error %s m', k,
+        payload['shape_true'], payload['delivered'],
+        payload['delivered_time_s'], payload['final_drop_error_m'],
+        _rounded(payload['grasp_force_n']),
+        _rounded(payload['payload_position_error_m']))
+  for opening in m.get('openings', ()):
+    logging.info('  %s opening %.2f m wide at x %.2f m: crossed %d forward, '
+                 '%d back', opening['kind'], opening['width_m'],
+                 opening['entrance_x_m'], opening['crossings_forward'],
+                 opening['crossings_back'])
   return result, sketch
+
+
+def _rounded(value):
+  return None if value is None else round(value, 3)
 
 
 def write_episode(result, sketch, episode_dir, conditions):
@@ -189,10 +206,10 @@ def view(task_name, seed, overrides, conditions):
   if not os.environ.get('DISPLAY') and os.environ.get('MUJOCO_GL') != 'glfw':
     raise app.UsageError('--viewer needs a display (DISPLAY is not set)')
   from dm_control import viewer  # pylint: disable=g-import-not-at-top
-  from agents import ScriptedAgent  # pylint: disable=g-import-not-at-top
+  from agents import agent_for  # pylint: disable=g-import-not-at-top
   env = registry.load(task_name, seed=seed, conditions=conditions,
                       **overrides)
-  agent = ScriptedAgent.for_env(env)
+  agent = agent_for(env)
   viewer.launch(env, policy=agent.step)
 
 

@@ -172,11 +172,11 @@ def row_key(row):
 def fly_trial(task, seed, overrides, conditions):
   """One mission with the scripted agent: (metrics, world)."""
   # pylint: disable=g-import-not-at-top
-  from agents import ScriptedAgent
+  from agents import agent_for
   from morph_tasks import runner
   env = registry.load(task, seed=seed, conditions=conditions, **overrides)
   try:
-    result = runner.run_episode(env, ScriptedAgent.for_env(env))
+    result = runner.run_episode(env, agent_for(env))
   finally:
     env.close()
   return result.metrics, result.world
