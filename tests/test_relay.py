@@ -1,11 +1,22 @@
 """The transport task with several payloads, and one payload as before."""
 
+import dataclasses
 import os
 
 import numpy as np
 import pytest
 
+import agents
 import morph_tasks
+from arenas.transport import PayloadLayout
+from arenas.transport import TransportArena
+from entities import quadcopter
+from entities.payloads import Payload
+from morph_tasks import episode
+from morph_tasks import metrics as metrics_lib
+from morph_tasks import registry
+from morph_tasks import runner
+from morph_tasks import transport
 from tests.data.record_episodes import EPISODES
 from tests.data.record_episodes import replay
 
@@ -24,3 +35,140 @@ def test_one_payload_episodes_are_those_of_main(name, seed):
   assert obs == str(recorded[f'{key}_obs_sha1'])
   np.testing.assert_array_equal(rewards, recorded[f'{key}_rewards'])
   np.testing.assert_array_equal(flags, recorded[f'{key}_flags'])
+
+
+@pytest.fixture(scope='module')
+def relay_mission():
+  """relay_mixed flown once under ideal conditions by the relay agent."""
+  env = morph_tasks.load('relay_mixed', seed=0, conditions='ideal')
+  agent = agents.agent_for(env)
+  result = runner.run_episode(env, agent)
+  return env, agent, result
+
+
+def test_relay_world_has_a_pad_per_payload_apart():
+  env = morph_tasks.load('relay_mixed', seed=0)
+  timestep = env.reset()
+  task = env.task
+  assert [p.shape for p in task.payloads] == ['box', 'sphere']
+  pads = np.array([pad.xy_m for pad in task.arena.pickup_pads])
+  assert np.linalg.norm(pads[0] - pads[1]) >= (
+      registry.LIMITS.min_pad_separation_m(0.2))
+  for payload, pad in zip(task.payloads, pads):
+    np.testing.assert_allclose(
+        env.physics.bind(payload.geom).xpos[:2], pad, atol=1e-6)
+  # Each payload's nominal pickup, then the zone's centre.
+  np.testing.assert_allclose(timestep.observation['mission_brief'],
+                             [2.0, -0.6, 2.0, 0.6, 5.0, 0.0])
+  assert task.time_limit_s == 2 * transport.TIME_LIMIT_S
+  one = morph_tasks.load('paper_box', seed=0).reset()
+  assert one.observation['mission_brief'].shape == (4,)
+
+
+@pytest.mark.parametrize('seed', [0, 5])
+def test_relay_any_is_the_same_world_and_episode_per_seed(seed):
+  def first_steps():
+    env = morph_tasks.load('relay_any', seed=seed, conditions='realistic')
+    env.reset()
+    for _ in range(25):
+      timestep = env.step(np.full(5, 4.0))
+    return env.task.world, env.physics.data.qpos.copy(), timestep.reward
+
+  (world_a, qpos_a, reward_a), (world_b, qpos_b, reward_b) = (
+      first_steps(), first_steps())
+  assert world_a == world_b
+  np.testing.assert_array_equal(qpos_a, qpos_b)
+  assert reward_a == reward_b
+  other = morph_tasks.load('relay_any', seed=seed + 1)
+  other.reset()
+  assert other.task.world.payloads != world_a.payloads
+
+
+def test_relay_any_draws_pads_the_registry_allows():
+  layout = registry.layout_for('relay_any')
+  separation = registry.LIMITS.min_pad_separation_m(
+      registry.payload_extent_bound_m(layout))
+  for seed in range(20):
+    drawn = layout.draw(np.random.RandomState(seed))
+    (a, b) = [(p.pickup_x_m, p.pickup_y_m) for p in drawn.payloads]
+    assert np.hypot(a[0] - b[0], a[1] - b[1]) >= separation
+
+
+def test_pads_too_close_are_refused():
+  first = dataclasses.replace(registry.paper_box(), pickup_y_m=-0.2)
+  close = dataclasses.replace(
+      first, more_payloads=(PayloadLayout(pickup_y_m=0.2),))
+  with pytest.raises(ValueError, match='pickup pads 0 and 1 may lie 0.40 m'):
+    registry.apply_overrides(close)
+
+
+def test_task_wants_a_payload_per_pad():
+  layout = registry.layout_for('relay_mixed')
+  arena = TransportArena(layout=layout)
+  with pytest.raises(ValueError, match='1 given; the arena has 2 pickup pads'):
+    transport.Transport(arena, quadcopter.MorphingQuadcopter(),
+                        [Payload('box')])
+
+
+def test_fixed_relay_mission_delivers_both_payloads(relay_mission):
+  env, agent, result = relay_mission
+  metrics = result.metrics
+  assert metrics['success'], metrics['failure_reason']
+  assert metrics['wall_contacts'] == 0
+  progress = env.task.progress
+  assert progress.exited and all(p.exited for p in progress.payloads)
+  assert metrics['mission_time_s'] <= env.task.time_limit_s
+  # Flown there, back and there again through the one opening.
+  (opening,) = metrics['openings']
+  assert (opening['crossings_forward'], opening['crossings_back']) == (2, 1)
+  # The task ends the episode as the vehicle leaves, on the last leg.
+  assert agent.payload_index == 1 and agent.abort_reason is None
+
+
+def test_relay_metrics_per_payload(relay_mission):
+  env, _, result = relay_mission
+  metrics = result.metrics
+  payloads = metrics['payloads']
+  assert [p['shape_true'] for p in payloads] == ['box', 'sphere']
+  assert metrics['shape_true'] == 'box+sphere'
+  first, second = payloads
+  assert first['delivered'] and second['delivered']
+  assert first['delivered_time_s'] < second['delivered_time_s']
+  assert second['delivered_time_s'] == pytest.approx(metrics['mission_time_s'],
+                                                    abs=1e-3)
+  for payload, truth in zip(payloads, env.task.payloads):
+    assert payload['zone_margin_m'] > 0
+    assert payload['shape_estimate'] == payload['shape_true']
+    assert payload['grasp_force_margin_n'] > 0
+    assert payload['payload_position_error_m'] <= 0.03
+    assert payload['payload_size_error_pct'] <= 15
+    # Each payload's drop error is its own, to the zone's centre.
+    rest = env.physics.bind(truth.geom).xpos
+    zone = np.array([*env.task.arena.drop_zone.xy_m,
+                     truth.resting_height_m])
+    assert payload['final_drop_error_m'] == pytest.approx(
+        np.linalg.norm(rest - zone))
+  assert metrics['final_drop_error_m'] == max(
+      p['final_drop_error_m'] for p in payloads)
+  assert metrics['grasp_force_margin_n'] == min(
+      p['grasp_force_margin_n'] for p in payloads)
+
+
+def test_relay_progress_names_the_stage_not_reached():
+  first, second = episode.Progress(), episode.Progress()
+  progress = episode.RelayProgress([first, second])
+  assert progress.stage_names[progress.stage] == 'lifted_0'
+  first.lifted = first.in_passage = first.through_passage = True
+  first.released = first.exited = True
+  assert progress.stage_names[progress.stage] == 'lifted_1'
+  assert progress.active == 1
+  second.failure_reason = 'payload_dropped'
+  assert progress.failed and progress.failure_reason == 'payload_dropped'
+  progress.failure_reason = 'crash_tilt'
+  assert progress.failure_reason == 'crash_tilt'
+
+
+def test_crossings_count_each_way():
+  path = [0.0, 1.0, 3.5, 4.5, 5.0, 3.8, 2.0, 3.9, 4.2]
+  assert metrics_lib.crossings(path, 3.2, 4.0) == (2, 1)
+  assert metrics_lib.crossings([0.0, 3.5, 2.0], 3.2, 4.0) == (0, 0)
