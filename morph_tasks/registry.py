@@ -459,7 +459,7 @@ def _relay_layout(first, *more):
       drop_zone_radius_m=RELAY_DROP_ZONE_RADIUS_M)
 
 
-@add('relay', 'box', 'sphere')
+@add('relay')
 def relay_mixed():
   """The paper's world with a box and then a sphere, on pads 1.2 m apart."""
   first = dataclasses.replace(_paper_layout('sphere'), payload_shape='box',
@@ -467,7 +467,7 @@ def relay_mixed():
   return _relay_layout(first, PayloadLayout(shape='sphere', pickup_y_m=0.6))
 
 
-@add('relay', 'procedural')
+@add('relay')
 def relay_any():
   """A procedural world with two payloads of drawn shapes on drawn pads."""
   u = distributions.Uniform
