@@ -43,9 +43,9 @@ def slot_offsets_m(count, spacing_m):
   return tuple((0.0, (k - (count - 1) / 2) * spacing_m) for k in range(count))
 
 
-def briefs_from_observation(values, drop_error_m):
+def briefs_from_observation(values, drop_error_m, barriers=()):
   """One `MissionBrief` per payload from the observation
-  [x_1, y_1, ..., x_n, y_n, x_g, y_g]."""
+  [x_1, y_1, ..., x_n, y_n, x_g, y_g] (and the 'barrier_brief', if any)."""
   values = [float(v) for v in np.ravel(values)]
   if len(values) < 4 or len(values) % 2:
     raise ValueError(f'mission_brief: {len(values)} values; expected a pair '
@@ -53,7 +53,9 @@ def briefs_from_observation(values, drop_error_m):
   drop = tuple(values[-2:])
   return tuple(planner_lib.MissionBrief(
       pickup_xy_m=(values[i], values[i + 1]), drop_xy_m=drop,
-      drop_error_m=float(drop_error_m)) for i in range(0, len(values) - 2, 2))
+      drop_error_m=float(drop_error_m),
+      barrier_entrances_x_m=tuple(float(x) for x in np.ravel(barriers)))
+                for i in range(0, len(values) - 2, 2))
 
 
 class RelayLeg(planner_lib.MissionPlanner):
@@ -181,7 +183,8 @@ class RelayAgent(ScriptedAgent):
 
   def _start(self, time_s, position, obs):
     self._briefs = briefs_from_observation(
-        obs['mission_brief'], self._data_sheet.drop_zone_brief_error_m)
+        obs['mission_brief'], self._data_sheet.drop_zone_brief_error_m,
+        barriers=obs.get('barrier_brief', ()))
     self._start_leg(time_s, position, self._briefs[0])
 
   def _start_leg(self, time_s, position, brief):
