@@ -174,3 +174,14 @@ def test_a_one_payload_trace_draws_one_payload(axes):
   figures.draw_xy_path(axes[1], trace, SLALOM)
   labels = [line.get_label() for line in axes[1].lines]
   assert labels.count('payload') == 1
+
+
+def test_the_stage_figure_shows_the_payload_carried_in_the_passage():
+  phases = next(phases for phases, label in figures.STAGE_PHASES
+                if label == 'grasp transport')
+  passage, transport = np.zeros((2, 2, 3)), np.ones((2, 2, 3))
+  assert figures.stage_frame(dict(passage=passage, transport=transport),
+                             phases) is passage
+  # An agent without a passage phase: the transport's frame.
+  assert figures.stage_frame(dict(transport=transport), phases) is transport
+  assert figures.stage_frame({}, phases) is None

@@ -248,8 +248,18 @@ def draw_xy_path(ax, trace, sketch):
   ax.legend(fontsize=6, loc='best')
 
 
-STAGE_PHASES = (('approach', 'approach'), ('alignment', 'alignment'),
-                ('transport', 'grasp transport'), ('exit', 'release / exit'))
+# The stage figure's columns: the agent's phases whose frame may stand for
+# each (the first there is), and the paper's name for it. The payload
+# carried is shown in the passage, where the video's view cuts the
+# barriers away, when the agent's phases name one.
+STAGE_PHASES = ((('approach',), 'approach'), (('alignment',), 'alignment'),
+                (('passage', 'transport'), 'grasp transport'),
+                (('exit',), 'release / exit'))
+
+
+def stage_frame(frames, phases):
+  """The frame of the first of `phases` that `frames` holds, or None."""
+  return next((frames[phase] for phase in phases if phase in frames), None)
 
 
 def plot_stage_grid(results_by_shape, path):
@@ -260,11 +270,12 @@ def plot_stage_grid(results_by_shape, path):
                            squeeze=False)
   for row, shape in enumerate(shapes):
     frames = results_by_shape[shape].frames
-    for column, (phase, label) in enumerate(STAGE_PHASES):
+    for column, (phases, label) in enumerate(STAGE_PHASES):
       ax = axes[row, column]
       ax.axis('off')
-      if phase in frames:
-        ax.imshow(frames[phase])
+      frame = stage_frame(frames, phases)
+      if frame is not None:
+        ax.imshow(frame)
       ax.set_title(f'{shape}: {label}', fontsize=9)
   fig.tight_layout()
   files.atomic_write(path, lambda p: fig.savefig(p, dpi=90))
