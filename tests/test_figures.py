@@ -180,8 +180,8 @@ def test_the_stage_figure_shows_the_payload_carried_in_the_passage():
   phases = next(phases for phases, label in figures.STAGE_PHASES
                 if label == 'grasp transport')
   passage, transport = np.zeros((2, 2, 3)), np.ones((2, 2, 3))
-  assert figures.stage_frame(dict(passage=passage, transport=transport),
-                             phases) is passage
-  # An agent without a passage phase: the transport's frame.
+  assert figures.stage_frame({figures.IN_OPENING_FRAME: passage,
+                              'transport': transport}, phases) is passage
+  # A mission that never reached an opening: the transport's frame.
   assert figures.stage_frame(dict(transport=transport), phases) is transport
   assert figures.stage_frame({}, phases) is None

@@ -206,3 +206,15 @@ def test_frames_carry_the_inset_and_the_overlay(env):
   assert not np.array_equal(frame[inset], plain[inset])
   text = (slice(0, 40), slice(0, 200))
   assert not np.array_equal(frame[text], plain[text])
+
+
+def test_the_stage_frame_is_taken_past_the_middle_of_an_opening(env):
+  camera = video.MissionVideo(env, shadows=False)
+  opening = env.task.arena.openings[0]
+  middle_x_m = (opening.entrance_x_m + opening.exit_x_m) / 2
+  for x_m, inside in ((env.task.world.pickup_x_m, False),
+                      (opening.entrance_x_m + 0.05, False),
+                      (middle_x_m + 0.05, True), (opening.exit_x_m + 0.05,
+                                                  False)):
+    _place(env, x_m)
+    assert camera.in_opening_middle() == inside, x_m

@@ -248,12 +248,14 @@ def draw_xy_path(ax, trace, sketch):
   ax.legend(fontsize=6, loc='best')
 
 
-# The stage figure's columns: the agent's phases whose frame may stand for
-# each (the first there is), and the paper's name for it. The payload
-# carried is shown in the passage, where the video's view cuts the
-# barriers away, when the agent's phases name one.
+# The stage figure's columns: the frames that may stand for each (the
+# first there is; a frame is named for the agent's phase it was taken in,
+# or `IN_OPENING_FRAME`), and the paper's name for it. The payload carried
+# is shown in the middle of the first opening, where the video's view cuts
+# the barriers away.
+IN_OPENING_FRAME = 'in_opening'
 STAGE_PHASES = ((('approach',), 'approach'), (('alignment',), 'alignment'),
-                (('passage', 'transport'), 'grasp transport'),
+                ((IN_OPENING_FRAME, 'transport'), 'grasp transport'),
                 (('exit',), 'release / exit'))
 
 

@@ -81,6 +81,9 @@ def fly(task_name, seed, overrides, output_dir, video=False,
                   bar_format='{l_bar}{bar}| {n:.1f}/{total:.0f} sim s '
                   '[{elapsed}<{remaining}{postfix}]')
   shown = dict(time_s=0.0, phase=None)
+  # The stage figure's frame of the payload carried through the first
+  # opening, taken in its middle.
+  in_opening = {}
 
   def camera():
     # Made at the first frame: the episode's reset compiles its model.
@@ -96,6 +99,8 @@ def fly(task_name, seed, overrides, output_dir, video=False,
     if agent.phase != shown['phase']:
       shown['phase'] = agent.phase
       bar.set_postfix_str(f'phase {agent.phase}', refresh=False)
+    if not in_opening and camera().in_opening_middle():
+      in_opening[figures.IN_OPENING_FRAME] = camera().still()
     if video and round(time_s / env.control_timestep()) % frame_every == 0:
       if writer is None:
         import imageio  # pylint: disable=g-import-not-at-top
@@ -113,6 +118,7 @@ def fly(task_name, seed, overrides, output_dir, video=False,
       writer.close()
   if writer is not None:
     os.replace(video_path + '.part.mp4', video_path)
+  result.frames.update(in_opening)
   sketch = arena_sketch.sketch_of(env)
   write_episode(result, sketch, episode_dir, env.task.conditions)
   m = result.metrics

@@ -131,6 +131,12 @@ class MissionVideo:
     return self.render_main(
         self._physics.data.xpos[self._vehicle_body_id]).copy()
 
+  def in_opening_middle(self):
+    """Whether the hub is inside an opening, past its middle (ground truth)."""
+    hub = self._physics.data.xpos[self._vehicle_body_id]
+    return any(o.contains(hub) and hub[0] >= (o.entrance_x_m + o.exit_x_m) / 2
+               for o in self._task.arena.openings)
+
   def render_main(self, hub, segmentation=False, cut=True):
     """The main view at `hub` (segmentation: (objid, objtype) per pixel).
 
