@@ -165,6 +165,11 @@ def _add_ground_truth(trace, task):
     trace[column] = hub[:, axis].tolist()
   for axis, column in enumerate(('payload_x_m', 'payload_y_m', 'payload_z_m')):
     trace[column] = payload[:, axis].tolist()
+  # Every further payload's path too (for the figures; not in trace.csv).
+  for k in range(1, len(task.payloads)):
+    more = log.array(judging.log_column('payload', k))
+    for axis, name in enumerate('xyz'):
+      trace[f'payload_{k}_{name}_m'] = more[:, axis].tolist()
   trace['arm_radius_m'] = metrics_lib.arm_radius(tips, com).tolist()
   trace['footprint_area_m2'] = [metrics_lib.footprint_area(t) for t in tips]
 

@@ -172,3 +172,17 @@ def test_crossings_count_each_way():
   path = [0.0, 1.0, 3.5, 4.5, 5.0, 3.8, 2.0, 3.9, 4.2]
   assert metrics_lib.crossings(path, 3.2, 4.0) == (2, 1)
   assert metrics_lib.crossings([0.0, 3.5, 2.0], 3.2, 4.0) == (0, 0)
+
+
+def test_the_trace_holds_every_payloads_path(relay_mission):
+  """Each payload's path, from its pad into the zone (for the figures)."""
+  env, _, result = relay_mission
+  zone = env.task.arena.drop_zone
+  pads = env.task.arena.pickup_pads
+  assert len(pads) == 2
+  for stem, pad in zip(('payload', 'payload_1'), pads):
+    x_m, y_m = result.trace[f'{stem}_x_m'], result.trace[f'{stem}_y_m']
+    assert len(x_m) == len(result.trace['time_s'])
+    assert (x_m[0], y_m[0]) == pytest.approx(pad.xy_m, abs=0.01)
+    assert np.hypot(x_m[-1] - zone.xy_m[0],
+                    y_m[-1] - zone.xy_m[1]) <= zone.radius_m
