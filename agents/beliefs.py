@@ -1,8 +1,8 @@
 """What the planner has seen: tracks of frames, and when to trust them.
 
 Each camera frame's estimate goes to a `perception_fusion.Track` of its
-kind (the payload, the passage, the drop zone's marker). The planner asks
-here whether a thing is known well enough to act on: enough agreeing
+kind (the payload, the passage, the drop zone's marker, the carried
+payload against the marker). The planner asks here whether a thing is known well enough to act on: enough agreeing
 frames, each component within the planner's sigma bounds, and for the
 payload one shape named by most of them. Until then it waits for another
 frame, with a limit on each wait (the planner's).
@@ -31,12 +31,16 @@ class Beliefs:
         _passage_measure, p.passage_window, (0.01, 0.01, 0.02))
     self.marker_track = perception_fusion.Track(
         _marker_measure, p.payload_window, (0.01, 0.01))
+    # Frames of the carried payload against the marker: 5 mm always agree.
+    self.placement_track = perception_fusion.Track(
+        _placement_measure, p.payload_window, (0.005, 0.005))
 
-  def add(self, payload, passage, marker):
+  def add(self, payload, passage, marker, placement=None):
     """Adds each frame's estimate that is not None to its track."""
     for track, estimate in ((self.payload_track, payload),
                             (self.passage_track, passage),
-                            (self.marker_track, marker)):
+                            (self.marker_track, marker),
+                            (self.placement_track, placement)):
       if estimate is not None:
         track.add(estimate)
 
@@ -46,6 +50,16 @@ class Beliefs:
     fused, _ = self.marker_track.fused()
     if fused is None or not fused.settled(p.marker_detections,
                                           p.marker_sigma_m):
+      return None
+    return fused.value
+
+  def known_placement_error(self):
+    """The marker's centre less the carried payload's (x, y; m), once
+    enough frames agree on it closely."""
+    p = self._parameters
+    fused, _ = self.placement_track.fused()
+    if fused is None or not fused.settled(p.placement_detections,
+                                          p.placement_sigma_m):
       return None
     return fused.value
 
@@ -113,6 +127,10 @@ def _passage_measure(estimate):
   return ((estimate.width_m, estimate.centre_y_m, estimate.entrance_x_m),
           (estimate.width_sigma_m, estimate.centre_sigma_m,
            estimate.entrance_sigma_m))
+
+
+def _placement_measure(estimate):
+  return tuple(estimate.offset_xy_m), (estimate.sigma_m, estimate.sigma_m)
 
 
 def _marker_measure(estimate):

@@ -16,6 +16,7 @@ import cv2
 import numpy as np
 
 from agents import perception
+from agents import perception_payload
 
 # The agreed marker: black within INNER, white out to OUTER (m).
 MARKER_INNER_RADIUS_M = 0.22
@@ -28,6 +29,10 @@ HIDDEN_ABOVE_M = 0.03
 # A match needs this correlation and this share of the marker in view.
 MIN_SCORE = 0.7
 MIN_VISIBLE_FRACTION = 0.5
+# Low over a marker already seen, with the carried payload over its centre:
+# a light floor beside the white ring and the payload over the black disc
+# leave a correlation of about 0.5 (seen 0.51-0.54).
+PLACEMENT_MIN_SCORE = 0.4
 
 
 @dataclasses.dataclass(frozen=True)
@@ -63,6 +68,18 @@ def detect_marker(image, depth_m, camera, body_position, body_quaternion,
                                body_quaternion, depth_noise_m_per_m2)
   if frame is None:
     return None
+  return marker_in_frame(image, frame, camera, brief_centre_xy_m,
+                         brief_error_m, pose_sigma_m)
+
+
+def marker_in_frame(image, frame, camera, brief_centre_xy_m, brief_error_m,
+                    pose_sigma_m=0.0, min_score=MIN_SCORE):
+  """`detect_marker` on a `FloorView` already made of the frame's depth.
+
+  `min_score` is the correlation a match needs: less where the marker is
+  known to lie within a few centimetres, in a window too small for a
+  false match.
+  """
   half = brief_error_m + MARKER_OUTER_RADIUS_M + SEARCH_MARGIN_M
   cells = int(np.ceil(half / GRID_M))
   offsets = np.arange(-cells, cells + 1) * GRID_M
@@ -92,7 +109,7 @@ def detect_marker(image, depth_m, camera, body_position, body_quaternion,
   scores = np.where(visible >= MIN_VISIBLE_FRACTION, scores, -1.0)
   row, col = np.unravel_index(int(np.argmax(scores)), scores.shape)
   score = float(scores[row, col])
-  if score < MIN_SCORE:
+  if score < min_score:
     return None
   d_row, d_col = _parabola_peak(scores, row, col)
   # The template's centre sits `cells_t` cells into its window.
@@ -108,6 +125,44 @@ def detect_marker(image, depth_m, camera, body_position, body_quaternion,
   sigma = float(np.hypot(sigma, pose_sigma_m))
   return MarkerEstimate(centre_xy_m=centre, sigma_m=sigma, score=score,
                         visible_fraction=float(visible[row, col]))
+
+
+@dataclasses.dataclass(frozen=True)
+class PlacementError:
+  """How far the carried payload is from the marker's centre (x, y; m).
+
+  Both are seen in one down-camera frame and placed with one pose estimate,
+  whose error therefore cancels: the vehicle moving by `offset_xy_m` brings
+  the payload over the centre. `sigma_m` is the two's combined error.
+  """
+  offset_xy_m: np.ndarray
+  sigma_m: float
+
+
+def detect_placement_error(image, depth_m, camera, body_position,
+                           body_quaternion, marker_xy_m, marker_error_m,
+                           payload_width_m, depth_noise_m_per_m2=0.0):
+  """The marker's centre less the carried payload's, or None if either is
+  not seen in this frame (the vehicle low over the zone).
+
+  The marker was seen from beside before: it lies within `marker_error_m`
+  (centimetres) of `marker_xy_m`. Low over it, the payload and the members
+  hide much of it, and in so small a window a weaker match
+  (`PLACEMENT_MIN_SCORE`) is still the marker.
+  """
+  frame = perception.see_floor(depth_m, camera, body_position,
+                               body_quaternion, depth_noise_m_per_m2)
+  if frame is None:
+    return None
+  marker = marker_in_frame(image, frame, camera, marker_xy_m, marker_error_m,
+                           min_score=PLACEMENT_MIN_SCORE)
+  carried = perception_payload.locate_carried_payload(
+      frame, camera, body_position, payload_width_m)
+  if marker is None or carried is None:
+    return None
+  return PlacementError(
+      offset_xy_m=marker.centre_xy_m - carried.position_xy_m,
+      sigma_m=float(np.hypot(marker.sigma_m, carried.sigma_m)))
 
 
 def _parabola_peak(scores, row, col):

@@ -376,3 +376,67 @@ def _invert_cylinder(shadow, silhouette, foot, camera_height_m):
   if yaw <= -np.pi / 2:
     yaw += np.pi
   return position, diameter, ends[1] - ends[0], yaw
+
+
+# -- The payload carried in the cage --------------------------------------
+
+# The members cross the carried payload in the down camera's view: where
+# they stand higher than any payload they cut it, and closing with this
+# kernel joins it again; where lower, they are thin (a few pixels), and
+# opening with it takes them away. The payload is ten or more pixels across.
+CARRIED_KERNEL_PX = 5
+
+
+@dataclasses.dataclass(frozen=True)
+class CarriedPayload:
+  """Where the carried payload's top is, as one down-camera frame sees it.
+
+  `position_xy_m` is the centre of its top (the box's face, the sphere's or
+  the lying cylinder's crown) in the world frame of the pose estimate the
+  frame was placed with: against another thing seen in the same frame (the
+  drop zone's marker) the pose estimate's error cancels.
+  """
+  position_xy_m: np.ndarray
+  top_height_m: float
+  sigma_m: float
+
+
+def locate_carried_payload(frame, camera, body_position, width_m):
+  """The carried payload's top in a `FloorView`, or None if not made out.
+
+  The payload hangs under the hub: of what stands above the floor, once
+  the thin members are opened away, it is the region nearest the hub's
+  foot, within the payload's width (`width_m`, the grasp's estimate) of it.
+  """
+  height = frame.height_m
+  raised = (height > MIN_OBJECT_HEIGHT_M) & (height < MAX_OBJECT_HEIGHT_M)
+  kernel = cv2.getStructuringElement(
+      cv2.MORPH_ELLIPSE, (CARRIED_KERNEL_PX, CARRIED_KERNEL_PX))
+  joined = cv2.morphologyEx(raised.astype(np.uint8), cv2.MORPH_CLOSE, kernel)
+  opened = cv2.morphologyEx(joined, cv2.MORPH_OPEN, kernel)
+  count, labels = cv2.connectedComponents(opened, connectivity=8)
+  foot_xy = np.asarray(body_position, float)[:2]
+  best, best_distance = None, np.inf
+  for label in range(1, count):
+    region = labels == label
+    distance = float(np.linalg.norm(
+        frame.points_m[region][:, :2].mean(axis=0) - foot_xy))
+    if distance < best_distance:
+      best, best_distance = region, distance
+  if best is None or best_distance > width_m:
+    return None
+  best &= raised  # What the closing joined across is not the payload.
+  top = perception.quantile(height[best], 0.9)
+  crown = best & (height > TOP_FRACTION * top)
+  points = frame.points_m[crown]
+  if len(points) < MIN_OBJECT_PX:
+    return None
+  # The crown's centroid: a pixel's quantisation and the depth noise, each
+  # averaged over its pixels, and a quarter pixel for where the crown's
+  # edge falls (a sphere's seen from off its top shifts).
+  pixel_m = (frame.centre_m[2] - top) / camera.fx_px
+  depth_sigma = float(np.sqrt(np.mean(np.square(frame.sigma_m[crown]))))
+  sigma = float(np.hypot(np.hypot(pixel_m, depth_sigma) / np.sqrt(len(points)),
+                         0.25 * pixel_m))
+  return CarriedPayload(position_xy_m=points[:, :2].mean(axis=0),
+                        top_height_m=float(top), sigma_m=sigma)

@@ -5,9 +5,11 @@ shares the planner's state and helpers).
 
 The release looks for the drop zone's marker first when the brief gives the
 zone only roughly (from beside it, from either side in turn, else the
-brief's centre). The release is low and slow, and the down camera must see
-the payload at rest inside the zone before the exit; one that rolled out is
-picked up and placed again (bounded).
+brief's centre). Low over the zone, the carried payload is then measured
+against the marker in one down-camera frame, where the pose estimate's
+drift cancels, and brought over its centre. The release is low and slow,
+and the down camera must see the payload at rest inside the zone before
+the exit; one that rolled out is picked up and placed again (bounded).
 """
 
 import dataclasses
@@ -65,6 +67,8 @@ class Placement:
 
     Low (the payload a clearance above the floor) and slow: the vehicle at
     rest before the members open, over `release_time_s` of the grasp.
+    Where the zone is a marker to be seen, the payload is first brought over
+    its centre from there (`_servo_over_marker`).
     """
     del tip_forces_n
     if self._stage < 2 and self.grasp.status == 'slipped':
@@ -75,19 +79,68 @@ class Placement:
       down = np.array([*self.drop_target_xy_m, self._grasp_height_m()
                        + self._p.release_clearance_m])
       self._next_stage(self._vertical(self._end_state(), down, time_s))
-    elif self._stage == 1 and self._finished(time_s, settle_s=0.4):
+    elif self._stage == 1 and self._finished(
+        time_s, settle_s=self._p.placement_settle_s):
+      if self._brief.drop_error_m > 0 and not self._servo_over_marker(time_s):
+        return
       self.grasp.release(time_s)
       self.placements += 1
+      self._placement_moves = 0
       self._next_stage(trajectory.Hold(self._end_state(), time_s))
     elif self._stage == 2 and self._finished(time_s,
                                              settle_s=self._p.release_open_s):
-      up = self._end_state().position.copy()
-      up[2] = self._p.alignment_height_m
+      # Up, and back over the zone's centre if the payload was brought
+      # over it: the down camera then sees it below the hub's foot, not
+      # beside it where the members stand in its view.
+      up = np.array([*self.drop_target_xy_m, self._p.alignment_height_m])
       self.beliefs.payload_track.reset()
       self._look_started_s = None
       self._settle_looks = 0
       self._enter('settle', time_s,
                   self._vertical(self._end_state(), up, time_s))
+
+  def wants_placement_frames(self):
+    """Whether the down camera should measure the payload against the
+    marker (low over the zone, before the release)."""
+    return self.phase == 'release' and self._servo_look_s is not None
+
+  def _servo_over_marker(self, time_s):
+    """Brings the carried payload over the marker's centre; True once there.
+
+    The payload hangs where the grasp and the flight left it in the cage,
+    centimetres off the hub, and the pose estimate has drifted since the
+    marker was seen from beside: both cancel in the offset of the marker
+    from the payload seen in one frame (`PlacementError`), combined over
+    frames as it sways. A move by it when it is off by more than the
+    tolerance and no more than `max_placement_move_m` (more is not the
+    payload's sway or the pose's drift but a view to distrust; at most
+    `max_placement_moves` of them, each followed by a
+    look again unless it was the last); a look that finds no agreeing
+    frames within `placement_max_wait_s` leaves the payload where it is.
+    """
+    p = self._p
+    if self._placement_moves >= p.max_placement_moves:
+      return True  # Moved as often as allowed, and settled since.
+    if self._servo_look_s is None:
+      self._servo_look_s = time_s
+      self.beliefs.placement_track.reset()
+      return False
+    offset = self.beliefs.known_placement_error()
+    if offset is None:
+      if time_s - self._servo_look_s <= p.placement_max_wait_s:
+        return False
+      self._servo_look_s = None
+      return True
+    self._servo_look_s = None
+    off_by_m = float(np.hypot(*offset))
+    if not p.placement_tolerance_m < off_by_m <= p.max_placement_move_m:
+      return True  # There already; or a view too far off to act on.
+    self._placement_moves += 1
+    goal = self._end_state().position.copy()
+    goal[:2] += offset
+    self._segment = self._move(self._end_state(), goal, time_s, carrying=True)
+    self._set_deadline()
+    return False
 
   def _step_settle(self, time_s, tip_forces_n):
     """From above, the payload must be seen at rest inside the zone.

@@ -109,6 +109,8 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement):
     # How far (one sigma, m) the vehicle may stray sideways from its line
     # in the passage: its tracking and the drift of its position estimate.
     self.lateral_hold_sigma_m = 0.0
+    self._servo_look_s = None  # When the look at payload and marker began.
+    self._placement_moves = 0
 
   # -- Public state ---------------------------------------------------------
 
@@ -135,7 +137,8 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement):
 
   def wants_down_camera(self):
     return self.phase in ('approach', 'scouting', 'alignment', 'settle') or (
-        self.phase == 'release' and self._looking_for_marker)
+        self.phase == 'release' and (self._looking_for_marker
+                                     or self.wants_placement_frames()))
 
   def wants_front_camera(self):
     return not self._through and self.phase in (
@@ -159,9 +162,10 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement):
     self._enter('takeoff', time_s, self._vertical(start, goal, time_s))
 
   def step(self, time_s, payload_estimate, passage_estimate, tip_forces_n,
-           marker_estimate=None):
+           marker_estimate=None, placement_error=None):
     """Advances the mission one control step; returns theta_m (rad)."""
-    self.beliefs.add(payload_estimate, passage_estimate, marker_estimate)
+    self.beliefs.add(payload_estimate, passage_estimate, marker_estimate,
+                     placement_error)
     if time_s > self._deadline_s:
       self._abort(time_s, WAIT_REASONS.get(self.phase,
                                            f'{self.phase}_timed_out'))

@@ -78,6 +78,26 @@ class PlannerParameters:
   contact_height_fraction: float = 0.35
   release_clearance_m: float = 0.02
   release_open_s: float = 0.8
+  # Low over the zone, the payload is brought over the marker's centre
+  # (where there is a marker to see): settled this long, then frames of the
+  # two together, this many agreeing to this sigma, at most this long; a
+  # move when it is off by more than the tolerance, at most so many moves.
+  # The payload sways in the cage by about 2 cm, and a move sets it
+  # swaying: a smaller offset is left alone.
+  placement_settle_s: float = 0.5
+  placement_detections: int = 4
+  # The marker's centre as the match's sigma tells it (a weak match: 2-4
+  # cm a frame, though frames agree within millimetres).
+  placement_sigma_m: float = 0.02
+  # The marker is looked for this far around where it was seen from beside:
+  # the pose estimate's drift since, and that look's error.
+  placement_search_m: float = 0.08
+  placement_max_wait_s: float = 2.0
+  placement_tolerance_m: float = 0.03
+  max_placement_moves: int = 1
+  # Farther than this is more than the payload's place in the cage and the
+  # pose's drift explain (half the zone's radius): not acted on.
+  max_placement_move_m: float = 0.15
   exit_distance_m: float = 1.0
   max_grasp_attempts: int = 3
   # The trial lift raises the payload this little (a drop from there is a

@@ -136,9 +136,9 @@ class ScriptedAgent:
     seen_from = self._on_floor_heights(pose_seen_from)
     position, quaternion = seen_from.position, seen_from.quaternion
 
-    payload_estimate, passage_estimate, marker_estimate = self._look(
-        obs, position, quaternion, _pose_sigma_m(seen_from), pose_seen_from,
-        time_s)
+    payload_estimate, passage_estimate, marker_estimate, placement = (
+        self._look(obs, position, quaternion, _pose_sigma_m(seen_from),
+                   pose_seen_from, time_s))
     tip_forces = np.asarray(obs[_OBS + 'tip_forces'], float)
     phase_before, grasp_before = self.planner.phase, self.planner.grasp.status
     self.planner.lateral_hold_sigma_m = float(np.hypot(
@@ -147,7 +147,7 @@ class ScriptedAgent:
       self.planner.observe_load(self._carried_mass_kg())
     self.morph_command_rad = self.planner.step(
         time_s, payload_estimate, passage_estimate, tip_forces,
-        marker_estimate)
+        marker_estimate, placement)
     self.reference = self.planner.reference(time_s)
     self._handle_load_change(phase_before, grasp_before, tip_forces)
 
@@ -236,13 +236,14 @@ class ScriptedAgent:
     through the grasp and the carry too; the frame is then placed at the
     corrected height, as the next steps fly.
 
-    Returns the payload, passage and drop-zone marker estimates (None where
-    no new frame, or nothing, was seen).
+    Returns the payload, passage and drop-zone marker estimates and the
+    carried payload's offset from the marker (None where no new frame, or
+    nothing, was seen).
     """
     sheet, brief = self._data_sheet, self.planner.brief
     noise = dict(depth_noise_m_per_m2=sheet.depth_noise_m_per_m2,
                  pose_sigma_m=pose_sigma_m)
-    payload = passage = marker = None
+    payload = passage = marker = placement = None
     wants_down = self.planner.wants_down_camera()
     if wants_down or self.height_bias.active:
       image = obs[_OBS + 'down_camera']
@@ -250,7 +251,13 @@ class ScriptedAgent:
         depth = obs[_OBS + 'down_camera_depth']
         camera = self._calibration.down_camera
         self._measure_height_bias(depth, camera, pose_seen_from, time_s)
-        if wants_down and self.planner.phase == 'release':
+        if wants_down and self.planner.wants_placement_frames():
+          placement = perception_marker.detect_placement_error(
+              image, depth, camera, position, quaternion,
+              self.planner.drop_target_xy_m,
+              self.planner.parameters.placement_search_m,
+              self.planner.payload.width_m, sheet.depth_noise_m_per_m2)
+        elif wants_down and self.planner.phase == 'release':
           marker = perception_marker.detect_marker(
               image, depth, camera, position, quaternion, brief.drop_xy_m,
               brief.drop_error_m, **noise)
@@ -265,7 +272,7 @@ class ScriptedAgent:
         passage = perception_passage.detect_passage(
             image, obs[_OBS + 'front_camera_depth'],
             self._calibration.front_camera, position, quaternion, **noise)
-    return payload, passage, marker
+    return payload, passage, marker, placement
 
   def _measure_height_bias(self, depth, camera, pose_seen_from, time_s):
     if not self.height_bias.active:

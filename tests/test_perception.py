@@ -475,6 +475,59 @@ def test_no_marker_hidden_marker_none(calibration):
       0.3) is None
 
 
+def _carried_over_marker(camera, position, quaternion, centre_xy,
+                         payload_xy, top_m=0.22, half_m=0.1):
+  """Low over the marker: a carried box's top, crossed by the members.
+
+  The members run from the image centre along its rows and columns, three
+  pixels wide: high (higher than any payload) over the payload, lower
+  beyond it.
+  """
+  image, depth = _marker_frame(camera, position, quaternion, centre_xy,
+                               (120, 120, 120))
+  origin, axes = perception.camera_pose(camera, position, quaternion)
+  v, u = np.mgrid[0:camera.height_px, 0:camera.width_px].astype(float)
+  rays = perception.pixel_rays(camera, axes, u, v)
+  along = (top_m - origin[2]) / rays[..., 2]
+  hit = origin + along[..., None] * rays
+  on_top = ((np.abs(hit[..., 0] - payload_xy[0]) < half_m)
+            & (np.abs(hit[..., 1] - payload_xy[1]) < half_m))
+  depth = np.where(on_top, along, depth)
+  image[on_top] = (200, 40, 160)
+  member = ((np.abs(u - camera.cx_px) < 1.5) | (np.abs(v - camera.cy_px) < 1.5))
+  radius_px = np.hypot(u - camera.cx_px, v - camera.cy_px)
+  depth = np.where(member, np.where(radius_px < 20, 0.25, 0.55), depth)
+  image[member] = (90, 60, 30)
+  return image.astype(np.uint8), depth.astype(np.float32)
+
+
+def test_carried_payload_against_the_marker_whatever_the_pose_drift(
+    calibration):
+  camera = calibration.down_camera
+  centre, payload_xy = np.array([5.0, 0.0]), np.array([5.03, 0.06])
+  position = np.array([5.02, 0.01, 0.84])
+  quaternion = _quaternion(0.02, 0.01, -0.01)
+  image, depth = _carried_over_marker(camera, position, quaternion, centre,
+                                      payload_xy)
+  offsets = []
+  # The frame placed with a pose estimate off by up to 5 cm each way.
+  for drift in ((0.0, 0.0), (0.05, -0.03), (-0.04, 0.05)):
+    estimate = perception_marker.detect_placement_error(
+        image, depth, camera, position + (*drift, 0.0), quaternion,
+        (5.02, -0.01), 0.08, payload_width_m=0.2)
+    assert estimate is not None
+    assert 0 < estimate.sigma_m < MARKER_TOLERANCE_M
+    offsets.append(estimate.offset_xy_m)
+  np.testing.assert_allclose(offsets[0], centre - payload_xy, atol=0.01)
+  np.testing.assert_allclose(offsets, [offsets[0]] * 3, atol=0.002)
+  # Nothing carried: no payload to measure against the marker.
+  bare, bare_depth = _marker_frame(camera, position, quaternion, centre,
+                                   (120, 120, 120))
+  assert perception_marker.detect_placement_error(
+      bare.astype(np.uint8), bare_depth, camera, position, quaternion,
+      (5.02, -0.01), 0.08, payload_width_m=0.2) is None
+
+
 # -- Over frames --------------------------------------------------------------
 
 

@@ -11,6 +11,7 @@ import pytest
 
 from agents import planner as planner_lib
 from agents.perception_marker import MarkerEstimate
+from agents.perception_marker import PlacementError
 from agents.perception_passage import PassageEstimate
 from agents.perception_payload import PayloadEstimate
 from entities.quadcopter import MorphingQuadcopter
@@ -35,7 +36,7 @@ def _payload(width_m=0.2, xy=(2.05, -0.04)):
 
 def _fly(calibration, payload, passage, grip_force_n=4.0, duration_s=60.0,
          brief=BRIEF, marker=None, settled=None, seen_in=None, slips_in=None,
-         carried_mass_kg=None):
+         carried_mass_kg=None, placement=None):
   """Steps the planner; returns the phases entered and the references.
 
   `payload`, `passage` and `marker` are what each camera frame shows: an
@@ -45,6 +46,8 @@ def _fly(calibration, payload, passage, grip_force_n=4.0, duration_s=60.0,
   centre). The tips touch the payload a second into each grasp and while it
   is held, except in the phase `slips_in`, where they read zero.
   `carried_mass_kg`, if given, is what the thrust says is carried.
+  `placement` is what the down camera shows of the carried payload against
+  the marker, when the planner asks for it.
   """
   if settled is None:
     settled = dataclasses.replace(payload if not callable(payload)
@@ -53,6 +56,7 @@ def _fly(calibration, payload, passage, grip_force_n=4.0, duration_s=60.0,
   planner = planner_lib.MissionPlanner(calibration)
   planner.start(0.0, np.array([0.0, 0.0, 0.565]), brief)
   phases, references, commands = [planner.phase], [], []
+  step_phases = []
   entered_s = {planner.phase: 0.0}
   deadlines = []  # (time, deadline, phase) whenever a new wait began.
   for step in range(int(duration_s / DT_S)):
@@ -67,6 +71,7 @@ def _fly(calibration, payload, passage, grip_force_n=4.0, duration_s=60.0,
         if camera_frame and wanted else None)
     down = planner.wants_down_camera()
     releasing = planner.phase == 'release'
+    placing = planner.wants_placement_frames()
     on_floor = settled if 'settle' in entered_s else payload
     if seen_in is not None and planner.phase not in seen_in:
       on_floor = None
@@ -75,8 +80,10 @@ def _fly(calibration, payload, passage, grip_force_n=4.0, duration_s=60.0,
     commands.append(planner.step(
         t, seen(on_floor, down and not releasing),
         seen(passage, planner.wants_front_camera()), forces,
-        seen(marker, down and releasing)))
+        seen(marker, down and releasing and not placing),
+        seen(placement, placing)))
     references.append(planner.reference(t))
+    step_phases.append(planner.phase)
     if planner.phase != phases[-1]:
       phases.append(planner.phase)
       entered_s[planner.phase] = t
@@ -86,6 +93,7 @@ def _fly(calibration, payload, passage, grip_force_n=4.0, duration_s=60.0,
       break
   planner.entered_s = entered_s  # When each phase was last entered.
   planner.deadlines = deadlines
+  planner.step_phases = step_phases
   return planner, phases, references, np.array(commands)
 
 
@@ -263,6 +271,37 @@ def test_the_drop_zone_marker_sets_where_the_payload_is_released(calibration):
   lowest = positions[np.argmin(np.where(positions[:, 0] > 4.5,
                                         positions[:, 2], np.inf))]
   np.testing.assert_allclose(lowest[:2], (5.15, -0.1), atol=1e-6)
+
+
+def test_the_carried_payload_is_brought_over_the_marker_once(calibration):
+  marker = MarkerEstimate(centre_xy_m=np.array([5.15, -0.1]), sigma_m=0.005,
+                          score=0.9, visible_fraction=1.0)
+  # Seen low over the zone, the payload is 4 cm short of the marker's
+  # centre in x and 3 cm past it in y, and stays so: one move, then open.
+  placement = PlacementError(offset_xy_m=np.array([0.04, -0.03]),
+                             sigma_m=0.004)
+  planner, phases, references, _ = _fly(
+      calibration, _payload(),
+      PassageEstimate(width_m=0.6, centre_y_m=0.0, entrance_x_m=3.2),
+      brief=INEXACT_BRIEF, marker=marker, placement=placement)
+  assert tuple(phases) == PAPER_ORDER
+  np.testing.assert_allclose(_released_at(planner, references), (5.19, -0.13),
+                             atol=1e-6)
+  # A view of it farther off than sway and drift explain is not acted on.
+  far = dataclasses.replace(placement, offset_xy_m=np.array([0.3, 0.0]))
+  planner, phases, references, _ = _fly(
+      calibration, _payload(),
+      PassageEstimate(width_m=0.6, centre_y_m=0.0, entrance_x_m=3.2),
+      brief=INEXACT_BRIEF, marker=marker, placement=far)
+  assert tuple(phases) == PAPER_ORDER
+  np.testing.assert_allclose(_released_at(planner, references), (5.15, -0.1),
+                             atol=1e-6)
+
+
+def _released_at(planner, references):
+  """Where the hub was when the members opened (the settle check's start)."""
+  first = planner.step_phases.index('settle')
+  return references[first].position[:2]
 
 
 def test_without_a_marker_the_brief_is_the_drop_zone(calibration):
