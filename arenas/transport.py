@@ -166,7 +166,8 @@ class WorldLayout:
     """True when no field is a variation: every draw gives the same world."""
     # `variation.evaluate` calls whatever is callable, so that is the test.
     return not any(
-        callable(getattr(self, field.name)) for field in dataclasses.fields(self)
+        callable(getattr(self, field.name))
+        for field in dataclasses.fields(self)
         if field.name not in _PIECE_FIELDS) and all(
             piece.is_fixed for name in _PIECE_FIELDS + ('more_payloads',)
             for piece in getattr(self, name))
@@ -183,16 +184,24 @@ class WorldLayout:
     return (first, *self.more_payloads)
 
 
-def _draw_fields(layout, random_state):
-  """A piece layout's fields evaluated from `random_state`, as floats."""
-  return type(layout)(**{
-      field.name: float(variation.evaluate(getattr(layout, field.name),
-                                           random_state=random_state))
-      for field in dataclasses.fields(layout)})
+class _PieceLayout:
+  """A piece's fields, numbers or variations, drawn from one stream."""
+
+  def draw(self, random_state):
+    """The piece with every field evaluated from `random_state`, as floats."""
+    return type(self)(**{
+        field.name: float(variation.evaluate(getattr(self, field.name),
+                                             random_state=random_state))
+        for field in dataclasses.fields(self)})
+
+  @property
+  def is_fixed(self):
+    return not any(callable(getattr(self, field.name))
+                   for field in dataclasses.fields(self))
 
 
 @dataclasses.dataclass(frozen=True)
-class BarrierLayout:
+class BarrierLayout(_PieceLayout):
   """A barrier after the first: numbers or variations (m).
 
   `offset_y_m` is how far its opening's centre lies from the previous
@@ -203,31 +212,15 @@ class BarrierLayout:
   offset_y_m: object
   width_m: object
 
-  def draw(self, random_state):
-    return _draw_fields(self, random_state)
-
-  @property
-  def is_fixed(self):
-    return not any(callable(getattr(self, field.name))
-                   for field in dataclasses.fields(self))
-
 
 @dataclasses.dataclass(frozen=True)
-class ObstacleLayout:
+class ObstacleLayout(_PieceLayout):
   """A crate on the floor: its centre (x, y) and half sizes (m)."""
   x_m: object
   y_m: object
   half_length_m: object
   half_width_m: object
   height_m: object
-
-  def draw(self, random_state):
-    return _draw_fields(self, random_state)
-
-  @property
-  def is_fixed(self):
-    return not any(callable(getattr(self, field.name))
-                   for field in dataclasses.fields(self))
 
 
 _PIECE_FIELDS = ('more_barriers', 'obstacles')

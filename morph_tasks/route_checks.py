@@ -124,7 +124,8 @@ def check_obstacles(layout, limits):
   band = (value_bounds(layout.corridor_x_m)[0] - CRATE_BAND_BEFORE_M,
           _last_exit_hi_m(layout) + CRATE_BAND_AFTER_M)
   places = (
-      ('the start', ((VEHICLE_START_XY_M[0],) * 2, (VEHICLE_START_XY_M[1],) * 2),
+      ('the start',
+       ((VEHICLE_START_XY_M[0],) * 2, (VEHICLE_START_XY_M[1],) * 2),
        CRATE_START_CLEARANCE_M),
       ('the pickup', _bounds(layout.pickup_x_m, layout.pickup_y_m),
        CRATE_PICKUP_CLEARANCE_M),
