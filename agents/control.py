@@ -95,6 +95,17 @@ class FlightGains:
   # The proportional terms see at most this much error: a far set point then
   # gives a steady approach speed instead of a violent lunge.
   max_position_error_xy_m: float = 0.6
+  # Gusts: where the estimated horizontal external acceleration wanders by
+  # more than `gust_sd_low_m_s2` (one sigma, `GustMonitor`), the lateral
+  # loop's bandwidth is raised, up to `max_gust_stiffening` times from
+  # `gust_sd_high_m_s2` on (kp_xy by its square, kd_xy by it: the same
+  # damping). The feed-forward's estimate trails a gust; a stiffer loop
+  # holds what it leaves. Hovering in the harsh preset's gusts (rotors of
+  # 70 ms) the hub strayed 5.0 cm RMS at 1, 3.4 cm at 1.32; at 1.58 the
+  # loop came too near the slowed attitude loop and strayed 5.6 cm.
+  gust_sd_low_m_s2: float = 0.15
+  gust_sd_high_m_s2: float = 0.3
+  max_gust_stiffening: float = 1.32
   max_position_error_z_m: float = 0.3
   # Clamps of the integrators' contributions (m/s^2 and rad/s^2). The
   # altitude one carries weight the mass leaves out: up to 2.2 kg of unknown
@@ -125,6 +136,13 @@ class FlightGains:
   # designed; below 3.75 the position loops are slowed too (at rotors of
   # 150 ms, unslowed, a scouting circle diverged).
   min_bandwidth_ratio: float = 3.75
+
+  def gust_stiffening(self, gust_sd_m_s2):
+    """The lateral bandwidth factor (1 to `max_gust_stiffening`) for gusts
+    that move the external acceleration by this much (one sigma)."""
+    share = (gust_sd_m_s2 - self.gust_sd_low_m_s2) / (
+        self.gust_sd_high_m_s2 - self.gust_sd_low_m_s2)
+    return 1.0 + (self.max_gust_stiffening - 1.0) * min(max(share, 0.0), 1.0)
 
   def for_rotor_lag(self, rotor_time_constant_s):
     """These gains, slowed for rotors of this first-order time constant.
@@ -302,6 +320,9 @@ class FlightController:
     self._integral = [0.0] * 6
     self._last_reference_accel = None
     self.saturated = False
+    # The lateral loop's bandwidth factor, set by the agent for the gusts
+    # it measures (`FlightGains.gust_stiffening`).
+    self.lateral_stiffening = 1.0
 
   def __call__(self, position, velocity, quaternion, body_rates, reference,
                dt_s, extra_mass_kg=0.0, integrate=True,
@@ -359,9 +380,11 @@ class FlightController:
         max(1.0 - ex_z / GRAVITY_M_S2, _MIN_MASS_RATIO), _MAX_MASS_RATIO)
     dx, dy = _clip_norm(-share * ex_x, -share * ex_y,
                         g.max_disturbance_feedforward_m_s2)
-    ax = (g.kp_xy * ex_p + g.kd_xy * (rvx - vx) + rax + dx
+    kp_xy = g.kp_xy * self.lateral_stiffening * self.lateral_stiffening
+    kd_xy = g.kd_xy * self.lateral_stiffening
+    ax = (kp_xy * ex_p + kd_xy * (rvx - vx) + rax + dx
           + _clip(g.ki_xy * integral[1], g.max_integrator_xy_m_s2))
-    ay = (g.kp_xy * ey_p + g.kd_xy * (rvy - vy) + ray + dy
+    ay = (kp_xy * ey_p + kd_xy * (rvy - vy) + ray + dy
           + _clip(g.ki_xy * integral[2], g.max_integrator_xy_m_s2))
     lift = GRAVITY_M_S2 + az
     max_lateral = min(g.max_lateral_accel_m_s2,
@@ -513,3 +536,43 @@ class TrackingMonitor:
     self._mean_square_m2 = keep * self._mean_square_m2 + (1.0 - keep) * (
         ex * ex + ey * ey)
     self._weight = keep * self._weight + (1.0 - keep)
+
+
+class GustMonitor:
+  """How much the estimated horizontal external acceleration wanders.
+
+  A running standard deviation (memory `time_constant_s`) of the
+  estimator's external acceleration, x and y pooled (the RMS of their
+  standard deviations): a steady wind has none, gusts have it. Fed only
+  while nothing but the air pushes.
+  """
+
+  def __init__(self, time_constant_s=5.0):
+    if not 0.0 < time_constant_s < math.inf:
+      raise ValueError(f'time_constant_s={time_constant_s!r} must be a '
+                       'positive number of seconds')
+    self._time_constant_s = float(time_constant_s)
+    self.reset()
+
+  def reset(self):
+    self._mean = (0.0, 0.0)
+    self._square = 0.0
+    self._weight = 0.0
+
+  @property
+  def sd_m_s2(self):
+    """The running standard deviation (m/s^2); 0 before anything was seen."""
+    if not self._weight:
+      return 0.0
+    mx, my = (m / self._weight for m in self._mean)
+    return math.sqrt(max(self._square / self._weight - mx * mx - my * my,
+                         0.0) / 2.0)
+
+  def update(self, external_accel_m_s2, dt_s):
+    ax, ay = float(external_accel_m_s2[0]), float(external_accel_m_s2[1])
+    keep = math.exp(-dt_s / self._time_constant_s)
+    new = 1.0 - keep
+    self._mean = (keep * self._mean[0] + new * ax,
+                  keep * self._mean[1] + new * ay)
+    self._square = keep * self._square + new * (ax * ax + ay * ay)
+    self._weight = keep * self._weight + new

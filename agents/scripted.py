@@ -54,6 +54,7 @@ class ScriptedAgent:
         calibration, data_sheet, control_timestep_s, estimator_tuning)
     self.height_bias = estimation.FloorHeightBias(data_sheet)
     self.tracking = control.TrackingMonitor()
+    self.gusts = control.GustMonitor()
     self._drift_sigma_m = _bias_drift_sigma_m(data_sheet,
                                               _SIGHTING_TO_CROSSING_S)
     self.reset()
@@ -74,6 +75,7 @@ class ScriptedAgent:
     self.estimator.reset()
     self.height_bias.reset()
     self.tracking.reset()
+    self.gusts.reset()
     self.state = None  # The estimator's `VehicleState`.
     self._rotor_forces_n = np.zeros(4)  # Commanded at the last step.
     # The external acceleration fed forward: held while the members touch
@@ -155,9 +157,17 @@ class ScriptedAgent:
       self._rotor_forces_n = np.zeros(4)
       return np.zeros(5)
     reference = self.reference
+    # In the air, a gusty day stiffens the lateral hold; touching the floor
+    # or a payload it stays as designed, so the closing members can push the
+    # vehicle onto the payload's centre (held stiffly, three grasps in five
+    # that lifted their box tipped it out instead).
+    self.controller.lateral_stiffening = 1.0
     if self._free_of_contact(tip_forces):
       self._disturbance_m_s2 = state.external_accel_m_s2
       self.tracking.update(reference.position, state.position, self._dt_s)
+      self.gusts.update(state.external_accel_m_s2, self._dt_s)
+      self.controller.lateral_stiffening = (
+          self.controller.gains.gust_stiffening(self.gusts.sd_m_s2))
     thrusts = self.controller(
         state.position, state.velocity, state.quaternion, state.body_rates,
         control.Reference(position=reference.position,

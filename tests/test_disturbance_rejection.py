@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import morph_tasks
+from agents import ScriptedAgent
 from agents import control
 from agents import estimation
 # The flight test bench of the controller's tests: paper_box without images
@@ -200,3 +201,44 @@ class TestHoverInTheWind:
                                                control.FlightGains())
     assert tilts.max() < np.deg2rad(35.0)
     assert np.sqrt(np.mean(np.sum(errors ** 2, axis=1))) < 0.15
+
+
+class TestGustStiffening:
+  """A gusty day, measured, stiffens the lateral hold; calm air does not."""
+
+  def test_monitor_sees_wandering_not_steady_pushes(self):
+    monitor = control.GustMonitor(time_constant_s=1.0)
+    assert monitor.sd_m_s2 == 0.0
+    for _ in range(500):
+      monitor.update((1.5, -0.7, 0.3), 0.02)
+    assert monitor.sd_m_s2 == pytest.approx(0.0, abs=1e-6)
+    for k in range(500):
+      monitor.update((1.5 + (0.4 if k % 2 else -0.4), -0.7, 0.0), 0.02)
+    # x wanders by 0.4, y not at all: pooled over the two axes.
+    assert monitor.sd_m_s2 == pytest.approx(0.4 / np.sqrt(2), rel=0.02)
+    with pytest.raises(ValueError, match='time_constant_s=-1'):
+      control.GustMonitor(time_constant_s=-1)
+
+  def test_stiffening_between_its_thresholds(self):
+    g = control.FlightGains()
+    assert g.gust_stiffening(0.0) == 1.0
+    assert g.gust_stiffening(g.gust_sd_low_m_s2) == 1.0
+    middle = (g.gust_sd_low_m_s2 + g.gust_sd_high_m_s2) / 2
+    assert g.gust_stiffening(middle) == pytest.approx(
+        (1.0 + g.max_gust_stiffening) / 2)
+    assert g.gust_stiffening(10.0) == g.max_gust_stiffening
+
+  @pytest.mark.parametrize('preset, stiffened', [
+      ('ideal', False), ('harsh', True)])
+  def test_the_agent_stiffens_in_harsh_gusts_only(self, preset, stiffened):
+    env = morph_tasks.load('paper_box', seed=0, conditions=preset)
+    agent = ScriptedAgent.for_env(env)
+    timestep = env.reset()
+    factors = []
+    while float(timestep.observation['mission_time'][0]) < 12.0:
+      timestep = env.step(agent.step(timestep))
+      factors.append(agent.controller.lateral_stiffening)
+    if stiffened:
+      assert max(factors) > 1.1
+    else:
+      assert max(factors) == 1.0
