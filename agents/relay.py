@@ -28,8 +28,9 @@ from agents.scripted import ScriptedAgent
 class RelayParameters:
   """How the payloads share the zone and how the vehicle flies back."""
   # The payloads lie side by side across the zone (along y), this far
-  # apart: two payloads 0.3 m either side of the relay tasks' 0.55 m zone's
-  # centre, clear of the tips that release the other.
+  # apart (as the relay tasks' zones are sized, `registry.
+  # RELAY_PAYLOAD_SPACING_M`): two 0.3 m either side of its centre, clear
+  # of the tips that release the other.
   slot_spacing_m: float = 0.6
   # Back through the passage: the speed and acceleration of the flight,
   # and a settle at its end before the next leg.

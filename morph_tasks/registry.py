@@ -63,9 +63,11 @@ FLIGHT_HEIGHT_M = 1.5
 WINDOW_CLEARANCE_M = 0.15
 # The open tips, going down around one payload, keep this far from another.
 PAD_CLEARANCE_M = 0.1
-# Relay worlds: a zone wide enough for the payloads side by side, and the
-# time limit of one delivery per payload.
-RELAY_DROP_ZONE_RADIUS_M = 0.55
+# Relay worlds: a zone wide enough for the payloads side by side this far
+# apart across it, each with this much room around it (the settle check's
+# tolerance); 0.55 m for two.
+RELAY_PAYLOAD_SPACING_M = 0.6
+RELAY_PAYLOAD_ROOM_M = 0.25
 
 
 @functools.lru_cache(maxsize=4)
@@ -456,7 +458,8 @@ def _relay_layout(first, *more):
   and `more` give each one's fields), and a zone wide enough for all."""
   return dataclasses.replace(
       first, more_payloads=tuple(more),
-      drop_zone_radius_m=RELAY_DROP_ZONE_RADIUS_M)
+      drop_zone_radius_m=(RELAY_PAYLOAD_SPACING_M * len(more) / 2
+                          + RELAY_PAYLOAD_ROOM_M))
 
 
 @add('relay')
@@ -465,6 +468,17 @@ def relay_mixed():
   first = dataclasses.replace(_paper_layout('sphere'), payload_shape='box',
                               pickup_y_m=-0.6)
   return _relay_layout(first, PayloadLayout(shape='sphere', pickup_y_m=0.6))
+
+
+@add('relay')
+def relay_trio():
+  """The paper's world with a box, a cylinder and a sphere, in that order,
+  on pads at least 1.0 m apart: the middle one 0.6 m nearer the start."""
+  first = dataclasses.replace(_paper_layout('sphere'), payload_shape='box',
+                              pickup_x_m=2.2, pickup_y_m=-0.8)
+  return _relay_layout(
+      first, PayloadLayout(shape='cylinder', pickup_x_m=1.6, pickup_y_m=0.0),
+      PayloadLayout(shape='sphere', pickup_x_m=2.2, pickup_y_m=0.8))
 
 
 @add('relay')

@@ -65,6 +65,15 @@ def test_relay_world_has_a_pad_per_payload_apart():
   assert one.observation['mission_brief'].shape == (4,)
 
 
+def test_relay_trio_has_three_pads_and_a_zone_for_three():
+  layout = registry.layout_for('relay_trio')
+  assert [p.shape for p in layout.payloads] == ['box', 'cylinder', 'sphere']
+  arena = TransportArena(layout=layout)
+  assert len(arena.pickup_pads) == 3
+  # Slots 0.6 m apart across the zone, 0.25 m of room around the outer ones.
+  assert arena.drop_zone.radius_m == pytest.approx(0.85)
+
+
 @pytest.mark.parametrize('seed', [0, 5])
 def test_relay_any_is_the_same_world_and_episode_per_seed(seed):
   def first_steps():
