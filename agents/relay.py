@@ -144,8 +144,9 @@ class ReturnFlight:
     del carried_mass_kg
 
   def step(self, time_s, payload_estimate, passage_estimate, tip_forces_n,
-           marker_estimate=None):
-    del payload_estimate, passage_estimate, marker_estimate
+           *more_estimates):
+    """The members' command; what the cameras saw does not matter here."""
+    del payload_estimate, passage_estimate, more_estimates
     return self.grasp.command(time_s, tip_forces_n)
 
 
