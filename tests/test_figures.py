@@ -111,9 +111,11 @@ def _trace(steps=50, payloads=2):
                reference_x_m=x, reference_y_m=np.sin(x),
                reference_z_m=np.full(steps, 1.5))
   for i in range(payloads):
+    # As the runner names them: the first plain, the others numbered.
+    stem = 'payload' if i == 0 else f'payload_{i}'
     for axis, values in (('x', x), ('y', np.sin(x)), ('z', np.full(steps,
                                                                     0.8))):
-      trace[f'payload_{i}_{axis}_m'] = values
+      trace[f'{stem}_{axis}_m'] = values + i
   return trace
 
 
@@ -165,6 +167,10 @@ def test_the_overhead_view_draws_the_arena_from_above(axes):
       np.array(SLALOM.pickups_xy_m))
   assert {line.get_label() for line in ax.lines} >= {
       'vehicle', 'payload 0', 'payload 1'}
+  trace = _trace()
+  for label, stem in (('payload 0', 'payload'), ('payload 1', 'payload_1')):
+    (line,) = [l for l in ax.lines if l.get_label() == label]
+    assert line.get_xdata() == pytest.approx(trace[f'{stem}_x_m'])
 
 
 def test_a_one_payload_trace_draws_one_payload(axes):

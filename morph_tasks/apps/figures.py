@@ -156,12 +156,21 @@ _PAYLOAD_COLUMN = re.compile(r'^payload(_\d+)?_x_m$')
 
 
 def _payload_columns(trace):
-  """(label, x column, y column, z column) of each payload in the trace."""
+  """(label, x column, y column, z column) of each payload in the trace.
+
+  The first payload's columns are `payload_x_m`, ..., the k-th's after it
+  `payload_<k>_x_m`, ... (as the runner writes them).
+  """
   found = []
-  for key in sorted(k for k in trace if _PAYLOAD_COLUMN.match(k)):
-    stem = key[:-len('_x_m')]
-    found.append((stem.replace('_', ' '), key, f'{stem}_y_m', f'{stem}_z_m'))
-  return found
+  for key in trace:
+    match = _PAYLOAD_COLUMN.match(key)
+    if match:
+      index = int(match.group(1)[1:]) if match.group(1) else 0
+      found.append((index, key[:-len('_x_m')]))
+  found.sort()
+  return [('payload' if len(found) == 1 else f'payload {index}',
+           f'{stem}_x_m', f'{stem}_y_m', f'{stem}_z_m')
+          for index, stem in found]
 
 
 def draw_xz_path(ax, trace, sketch):
