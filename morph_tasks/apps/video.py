@@ -85,7 +85,7 @@ class MissionVideo:
     inset_w = int(width * INSET_WIDTH_FRACTION) // 2 * 2
     inset_h = inset_w * 3 // 4 // 2 * 2
     self._inset = engine.MovableCamera(self._physics, inset_h, inset_w,
-                                       scene_callback=self._set_shadows)
+                                       scene_callback=_no_shadows)
     self._inset_size = (inset_h, inset_w)
     fovy_rad = math.radians(float(model.vis.global_.fovy))
     self._inset_focal_px = inset_h / 2 / math.tan(fovy_rad / 2)
@@ -164,17 +164,14 @@ class MissionVideo:
 
   # -- The cut ---------------------------------------------------------------
 
-  def _set_shadows(self, physics, scene):
-    del physics  # Unused.
-    scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self._shadows
-
   def _cut_barriers(self, physics, scene):
     """Cuts the barrier parts at `_cut_height_m`.
 
     A part (an axis-aligned box) keeps its solid piece below the cut and,
     unless segmenting, gets a ghost of the rest, drawn after the scene.
     """
-    self._set_shadows(physics, scene)
+    del physics  # Unused.
+    scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self._shadows
     if self._cut_height_m is None:
       return
     cut_z, ghosts = self._cut_height_m, []
@@ -250,3 +247,9 @@ class MissionVideo:
     for i, text in enumerate(lines):
       cv2.putText(image, text, (8, 20 + 18 * i), cv2.FONT_HERSHEY_SIMPLEX,
                   0.5, TEXT_COLOUR, 1, cv2.LINE_AA)
+
+
+def _no_shadows(physics, scene):
+  """The inset's scene: shadows, small from above, cost more than they show."""
+  del physics  # Unused.
+  scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
