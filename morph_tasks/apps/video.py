@@ -68,7 +68,6 @@ class MissionVideo:
     arena_x_m = room.x_range_m if arena_x_m is None else arena_x_m
     if arena_half_width_m is None:
       arena_half_width_m = room.half_width_m
-    self._size = (height, width)
     self._shadows = shadows
     model = self._physics.model
     self._cut_ids = frozenset(
@@ -106,11 +105,6 @@ class MissionVideo:
   def vehicle_geom_ids(self):
     """Ids of the vehicle's geoms (for segmentation checks)."""
     return self._vehicle_geom_ids
-
-  @property
-  def barrier_geom_ids(self):
-    """Ids of the barriers' solid geoms, the parts the main view cuts."""
-    return self._cut_ids
 
   @property
   def inset_size(self):
