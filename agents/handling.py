@@ -56,6 +56,10 @@ class PayloadHandling:
       if self.grasp_attempts >= self._p.max_grasp_attempts:
         self._abort(time_s, 'grasp_force_check_failed')
         return
+      if not self._time_allows(time_s, self._p.grasp_again_s
+                               + self._p.grasp_to_exit_s):
+        self._abort(time_s, 'no_time_to_grasp_again')
+        return
       # Re-align from above with fresh detections, then try again.
       self._align(time_s, self.payload, self._end_state())
 
@@ -103,6 +107,10 @@ class PayloadHandling:
     """Back down to the grasp height, then open and try again (bounded)."""
     if self.grasp_attempts >= self._p.max_grasp_attempts:
       self._abort(time_s, 'payload_slipped')
+      return
+    if not self._time_allows(time_s, self._p.grasp_again_s
+                             + self._p.grasp_to_exit_s):
+      self._abort(time_s, 'no_time_to_grasp_again')
       return
     start = self._segment.sample(time_s)
     down = start.position.copy()

@@ -159,7 +159,11 @@ class Placement:
     if resting is None:
       if time_s - self._look_started_s > self._p.settle_look_s:
         self._settle_looks += 1
-        if self._settle_looks >= 2:
+        # Another look (a turn, then frames), then perhaps a refusal: it
+        # must leave the time to land.
+        again_s = self._p.settle_turn_s + self._p.settle_look_s
+        if self._settle_looks >= 2 or not self._time_allows(
+            time_s, again_s + self._p.landing_s):
           self._abort(time_s, 'payload_not_at_rest_in_zone')
           return
         here = self._end_state()
@@ -176,7 +180,8 @@ class Placement:
       away[2] = self._p.flight_height_m
       self._enter('exit', time_s, self._move(self._end_state(), away, time_s))
     elif (self.placements >= self._p.max_placements
-          or offset_m > self._p.max_replace_distance_m):
+          or offset_m > self._p.max_replace_distance_m
+          or not self._time_allows(time_s, self._p.place_again_s)):
       self._abort(time_s, 'payload_outside_zone')
     else:  # It rolled out: pick it up and place it again.
       self._placing_again = True

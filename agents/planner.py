@@ -36,21 +36,26 @@ class MissionBrief:
 
   `drop_error_m` is how far the true zone may lie from `drop_xy_m` (the
   data sheet's `drop_zone_brief_error_m`); when it is not 0, the zone's
-  marker is looked for before the release.
+  marker is looked for before the release. `time_limit_s` is how long the
+  mission may take: a grasp tried again, or a payload placed again, that
+  would not fit in it is refused while there is time to land.
   """
   pickup_xy_m: tuple
   drop_xy_m: tuple
   drop_error_m: float = 0.0
   # Where each barrier stands (nominal entrance x), where there are several.
   barrier_entrances_x_m: tuple = ()
+  time_limit_s: float = np.inf
 
   @classmethod
-  def from_observation(cls, values, drop_error_m=0.0, barriers=()):
+  def from_observation(cls, values, drop_error_m=0.0, barriers=(),
+                       time_limit_s=np.inf):
     """From the 'mission_brief' [x_o, y_o, x_g, y_g] and 'barrier_brief'."""
     x_o, y_o, x_g, y_g = (float(v) for v in np.ravel(values))
     return cls(pickup_xy_m=(x_o, y_o), drop_xy_m=(x_g, y_g),
                drop_error_m=float(drop_error_m), barrier_entrances_x_m=tuple(
-                   float(x) for x in np.ravel(barriers)))
+                   float(x) for x in np.ravel(barriers)),
+               time_limit_s=float(time_limit_s))
 
 
 PHASES = ('takeoff', 'approach', 'scouting', 'alignment', 'descent', 'grasp',
@@ -446,6 +451,10 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement):
     limit = getattr(self._p, f'{self.phase}_wait_limit_s',
                     self._p.phase_wait_limit_s)
     self._deadline_s = self._segment.end_time_s + limit
+
+  def _time_allows(self, time_s, needed_s):
+    """Whether `needed_s` more still fits in the brief's time limit."""
+    return time_s + needed_s <= self._brief.time_limit_s
 
   def _finished(self, time_s, settle_s=0.0):
     return time_s >= getattr(self._segment, 'end_time_s', np.inf) + settle_s

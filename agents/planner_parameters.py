@@ -100,6 +100,15 @@ class PlannerParameters:
   max_placement_move_m: float = 0.15
   exit_distance_m: float = 1.0
   max_grasp_attempts: int = 3
+  # What the rest of a mission takes, for the brief's time limit (realistic
+  # missions, as flown): another grasp (a look from above, a descent, the
+  # close) 9 s; from the grasp to the exit 30 s; placing a payload again
+  # and leaving 21 s. A refusal is safe: it sets down, rises and lands,
+  # in 8 s.
+  grasp_again_s: float = 9.0
+  grasp_to_exit_s: float = 30.0
+  place_again_s: float = 21.0
+  landing_s: float = 8.0
   # The trial lift raises the payload this little (a drop from there is a
   # set-down, and the task counts a payload as lifted from 5 cm) and holds
   # `carry_check_s` while the tips and the thrust confirm the load.
@@ -117,6 +126,7 @@ class PlannerParameters:
   # at most this long per look, two looks.
   settle_detections: int = 3
   settle_look_s: float = 3.0
+  settle_turn_s: float = 1.5  # The turn by 45 degrees between the looks.
   # Farther than this from the zone it may lie near the barrier, which the
   # cameras do not see from here: it is not fetched.
   max_replace_distance_m: float = 1.0

@@ -40,9 +40,12 @@ class ScriptedAgent:
   def __init__(self, calibration, data_sheet, control_timestep_s,
                planner_parameters=planner_lib.PlannerParameters(),
                gains=control.FlightGains(),
-               estimator_tuning=estimation.EstimatorTuning()):
+               estimator_tuning=estimation.EstimatorTuning(),
+               time_limit_s=np.inf):
     self._calibration = calibration
     self._data_sheet = data_sheet
+    # The mission's length, which the pilot is told with the brief.
+    self._time_limit_s = float(time_limit_s)
     self._dt_s = control_timestep_s
     self._camera_latency_s = float(data_sheet.camera_latency_s)
     self._planner_parameters = planner_parameters
@@ -64,10 +67,12 @@ class ScriptedAgent:
     """An agent for a morph_tasks environment, with the vehicle's calibration
     and its sensors' data sheet.
 
-    The mission brief arrives with the first time step of each episode.
+    The mission brief arrives with the first time step of each episode;
+    the task's time limit goes with it.
     """
     return cls(env.task.calibration, env.task.sensor_data_sheet,
-               env.control_timestep(), **kwargs)
+               env.control_timestep(), time_limit_s=env.task.time_limit_s,
+               **kwargs)
 
   def reset(self):
     self.planner.reset()
@@ -192,7 +197,8 @@ class ScriptedAgent:
                        planner_lib.MissionBrief.from_observation(
                            obs['mission_brief'],
                            self._data_sheet.drop_zone_brief_error_m,
-                           barriers=obs.get('barrier_brief', ())))
+                           barriers=obs.get('barrier_brief', ()),
+                           time_limit_s=self._time_limit_s))
 
   def _free_of_contact(self, tip_forces):
     """Whether what pushes the vehicle now is the air and its own load.

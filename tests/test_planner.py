@@ -140,6 +140,21 @@ def test_no_lift_off_without_grip_force(calibration):
   assert commands.max() == pytest.approx(calibration.theta_max_rad)
 
 
+def test_a_grasp_that_would_not_fit_the_time_limit_is_refused(calibration):
+  # A limit too short for another grasp and the rest of the mission: the
+  # first failed grasp is the last, and it lands well before the limit.
+  limit_s = 45.0
+  planner, phases, _, _ = _fly(
+      calibration, _payload(),
+      PassageEstimate(width_m=0.6, centre_y_m=0.0, entrance_x_m=3.2),
+      grip_force_n=0.0,
+      brief=dataclasses.replace(BRIEF, time_limit_s=limit_s))
+  assert planner.grasp_attempts == 1
+  assert planner.abort_reason == 'no_time_to_grasp_again'
+  assert phases[-2:] == ['landing', 'landed']
+  assert planner.entered_s['landed'] < limit_s
+
+
 def test_refuses_a_passage_too_narrow_for_the_compact_frame(calibration):
   planner, phases, _, _ = _fly(
       calibration, _payload(),
