@@ -56,8 +56,7 @@ class PayloadHandling:
       if self.grasp_attempts >= self._p.max_grasp_attempts:
         self._abort(time_s, 'grasp_force_check_failed')
         return
-      if not self._time_allows(time_s, self._p.grasp_again_s
-                               + self._p.grasp_to_exit_s):
+      if not self._time_for_another_grasp(time_s):
         self._abort(time_s, 'no_time_to_grasp_again')
         return
       # Re-align from above with fresh detections, then try again.
@@ -96,6 +95,14 @@ class PayloadHandling:
                                              settle_s=self._p.release_open_s):
       self._align(time_s, self.payload, self._end_state())
 
+  def _time_for_another_grasp(self, time_s):
+    """Whether another grasp and the rest of the mission fit in the brief's
+    time limit."""
+    p = self._p
+    rest_s = p.grasp_to_exit_s + (p.marker_placement_s
+                                  if self._brief.drop_error_m > 0 else 0.0)
+    return self._time_allows(time_s, p.grasp_again_s + rest_s)
+
   def _load_confirmed(self):
     """The tips hold, and the thrust carries more than the bare vehicle."""
     held = self.grasp.status == 'holding'
@@ -108,8 +115,7 @@ class PayloadHandling:
     if self.grasp_attempts >= self._p.max_grasp_attempts:
       self._abort(time_s, 'payload_slipped')
       return
-    if not self._time_allows(time_s, self._p.grasp_again_s
-                             + self._p.grasp_to_exit_s):
+    if not self._time_for_another_grasp(time_s):
       self._abort(time_s, 'no_time_to_grasp_again')
       return
     start = self._segment.sample(time_s)

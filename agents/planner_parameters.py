@@ -100,14 +100,16 @@ class PlannerParameters:
   max_placement_move_m: float = 0.15
   exit_distance_m: float = 1.0
   max_grasp_attempts: int = 3
-  # What the rest of a mission takes, for the brief's time limit (realistic
-  # missions, as flown): another grasp (a look from above, a descent, the
-  # close) 9 s; from the grasp to the exit 30 s; placing a payload again
-  # and leaving 21 s. A refusal is safe: it sets down, rises and lands,
-  # in 8 s.
+  # What the rest of a mission takes, for the brief's time limit (as flown
+  # in paper and random missions): another grasp (a set-down or a look
+  # from above, a descent, the close) 9 s; from the grasp to the exit 24 s,
+  # and 7 s more where the zone's marker is looked for and the payload
+  # brought over it; placing a payload again 18 s. A refusal
+  # is safe: it sets down, rises and lands, in 8 s.
   grasp_again_s: float = 9.0
-  grasp_to_exit_s: float = 30.0
-  place_again_s: float = 21.0
+  grasp_to_exit_s: float = 24.0
+  marker_placement_s: float = 7.0
+  place_again_s: float = 18.0
   landing_s: float = 8.0
   # The trial lift raises the payload this little (a drop from there is a
   # set-down, and the task counts a payload as lifted from 5 cm) and holds

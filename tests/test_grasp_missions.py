@@ -48,10 +48,13 @@ def _assert_landed_safely(env, agent):
                                       dict(payload_friction=0.1)])
 def test_a_grip_beyond_the_rating_is_retried_then_refused(override):
   env, agent, phases, m = _fly('paper_box', **override)
-  assert m['failure_reason'] == 'aborted_payload_slipped'
+  # Tried again as often as allowed, or as the time limit leaves room for
+  # another grasp and the rest of the mission.
+  assert m['failure_reason'] in ('aborted_payload_slipped',
+                                 'aborted_no_time_to_grasp_again')
   _assert_landed_safely(env, agent)
-  attempts = agent.planner.parameters.max_grasp_attempts
-  assert agent.planner.grasp_attempts == attempts
+  attempts = agent.planner.grasp_attempts
+  assert 2 <= attempts <= agent.planner.parameters.max_grasp_attempts
   assert phases.count('lift') == attempts
   # Found at the trial lift each time: the payload never left the floor
   # with it, and the vehicle never set off for the passage empty.
