@@ -28,7 +28,8 @@ class PayloadHandling:
   def payload_search_xy_m(self):
     """Where the payload is looked for: the object nearest this is it.
 
-    The brief's nominal pickup until the payload has been seen well enough
+    The search centre (`search`: the brief's nominal pickup, or where the
+    payload is looked for since) until the payload has been seen well enough
     to descend on; then where it was seen, so that a payload a failed grasp
     (or the wind) moved stays the one followed, not a distractor nearer
     the nominal spot. Released, it is looked for where it was set down.
@@ -37,7 +38,7 @@ class PayloadHandling:
       return tuple(self.drop_target_xy_m)
     if self.payload is not None:
       return tuple(self.payload.position_xy_m)
-    return self._brief.pickup_xy_m
+    return tuple(self.search_centre_xy_m)
 
   def observe_load(self, carried_mass_kg):
     """What the thrust says is carried beyond the bare vehicle (kg)."""

@@ -27,6 +27,7 @@ from agents import grasp as grasp_lib
 from agents import handling
 from agents import placement
 from agents import route as route_lib
+from agents import search
 from agents import trajectory
 from agents.planner_parameters import PlannerParameters
 
@@ -70,7 +71,8 @@ WAIT_REASONS = {'alignment': 'payload_not_localized',
                 'settle': 'payload_not_at_rest_in_zone'}
 
 
-class MissionPlanner(handling.PayloadHandling, placement.Placement):
+class MissionPlanner(handling.PayloadHandling, placement.Placement,
+                     search.PayloadSearch):
   """Decides the phase, the reference, and (through the grasp) theta_m.
 
   The flight phases are here; grasp, lift, release, settle and the refusal
@@ -160,6 +162,7 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement):
       brief: a `MissionBrief` (nominal pickup_xy_m, drop_xy_m).
     """
     self._brief = brief
+    self._reset_search(brief.pickup_xy_m)
     self.route = route_lib.Route(brief.barrier_entrances_x_m)
     home = np.asarray(home_position, float)
     start = trajectory.rest(home)
@@ -171,6 +174,7 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement):
     """Advances the mission one control step; returns theta_m (rad)."""
     self.beliefs.add(payload_estimate, passage_estimate, marker_estimate,
                      placement_error)
+    self._note_seen(payload_estimate)
     if time_s > self._deadline_s:
       self._abort(time_s, WAIT_REASONS.get(self.phase,
                                            f'{self.phase}_timed_out'))
@@ -195,14 +199,14 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement):
     if self._stage == 0 and self._finished(time_s,
                                            settle_s=self._p.passage_settle_s):
       self._scouting_radius_m = self._safe_scouting_radius(time_s)
-      pickup = np.asarray(self._brief.pickup_xy_m, float)
+      pickup = self.search_centre_xy_m
       circle_start = np.array([pickup[0], pickup[1] + self._scouting_radius_m,
                                self._p.flight_height_m])
       self._next_stage(self._move(self._end_state(), circle_start, time_s))
     elif self._stage == 1 and self._finished(time_s):
       self.beliefs.payload_track.reset()
       circle = trajectory.ScoutingCircle(
-          self._brief.pickup_xy_m, self._scouting_radius_m,
+          tuple(self.search_centre_xy_m), self._scouting_radius_m,
           self._p.scouting_omega_rad_s, self._p.flight_height_m, time_s)
       self._enter('scouting', time_s, circle)
 
@@ -215,7 +219,7 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement):
     passage = self.beliefs.passage_guess()
     if passage is None:
       return self._p.scouting_radius_m
-    pickup_x = self._brief.pickup_xy_m[0]
+    pickup_x = self.search_centre_xy_m[0]
     self._keep_clear_of_barrier(time_s,
                                 pickup_x + self._p.min_scouting_radius_m)
     reach = self._calibration.reach_at(
@@ -230,18 +234,28 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement):
     if (localized is not None
         and time_s - self._phase_start_s >= self._p.scouting_min_time_s):
       self._align(time_s, localized, self._segment.sample(time_s))
+    elif self._searching_too_long(time_s):
+      self._abort(time_s, 'payload_not_found')
     elif self._segment.turns(time_s) > self._p.scouting_max_turns:
       self._survey_again_or_abort(time_s, 'payload_not_found')
 
   def _survey_again_or_abort(self, time_s, reason):
-    """Flies the scouting circle again from its start, or gives up."""
-    self._surveys += 1
-    # Beyond the passage (placing it again) the survey circle is not there.
-    if self._surveys >= self._p.max_surveys or self._through:
-      self._abort(time_s, reason)
-      return
+    """Flies the scouting circle again from its start, or gives up.
+
+    A circle that saw nothing to localize moves on (`search`): to where the
+    payload was last seen, or downwind; where the search cannot move, the
+    same circle is flown again, as often as `max_surveys` allows.
+    """
+    if reason == 'payload_not_found' and self._search_further(time_s):
+      self._scouting_radius_m = self._safe_scouting_radius(time_s)
+    else:
+      self._surveys += 1
+      # Beyond the passage (placing it again) the survey circle is not there.
+      if self._surveys >= self._p.max_surveys or self._through:
+        self._abort(time_s, reason)
+        return
     self._payload_looks = 0
-    pickup = np.asarray(self._brief.pickup_xy_m, float)
+    pickup = self.search_centre_xy_m
     circle_start = np.array([pickup[0], pickup[1] + self._scouting_radius_m,
                              self._p.flight_height_m])
     self._enter('approach', time_s,

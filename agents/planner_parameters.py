@@ -32,6 +32,24 @@ class PlannerParameters:
   scouting_max_turns: float = 1.5
   # Circles flown (the first and re-surveys) before giving up on the payload.
   max_surveys: int = 2
+  # A payload the wind has rolled away: after a circle that found nothing,
+  # circles centred further downwind (the estimator's external force), a
+  # step at a time. From 1.5 m the down camera (70 deg) sees 1 m to each
+  # side, the circle adds 0.3 m: steps of 1.2 m leave little gap between
+  # views.
+  search_step_m: float = 1.2
+  max_search_steps: int = 4
+  # The hall's walls stand 3 m either side of its axis (the site plan):
+  # the circle's centre stays this far from it, clear of them.
+  search_half_width_m: float = 2.4
+  # Steady wind acceleration (m/s^2) below this names no direction.
+  min_wind_accel_m_s2: float = 0.05
+  # The time constant (s) of the mean over which the wind is judged.
+  wind_mean_time_s: float = 5.0
+  # A step: the move there and the circle's first frames (2 s); then, over
+  # the payload found, aligning and going down to it.
+  search_step_s: float = 5.0
+  align_and_descend_s: float = 5.0
   # How well a payload must be known, over how many agreeing frames: to
   # leave the circle, and then, from above it, to descend.
   localized_detections: int = 4

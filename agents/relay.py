@@ -44,9 +44,14 @@ def slot_offsets_m(count, spacing_m):
   return tuple((0.0, (k - (count - 1) / 2) * spacing_m) for k in range(count))
 
 
-def briefs_from_observation(values, drop_error_m, barriers=()):
+def briefs_from_observation(values, drop_error_m, barriers=(),
+                            time_limit_s=np.inf):
   """One `MissionBrief` per payload from the observation
-  [x_1, y_1, ..., x_n, y_n, x_g, y_g] (and the 'barrier_brief', if any)."""
+  [x_1, y_1, ..., x_n, y_n, x_g, y_g] (and the 'barrier_brief', if any).
+
+  Each carries the whole mission's time limit: a later leg's search or
+  grasp again must fit in what the legs before it have left.
+  """
   values = [float(v) for v in np.ravel(values)]
   if len(values) < 4 or len(values) % 2:
     raise ValueError(f'mission_brief: {len(values)} values; expected a pair '
@@ -55,7 +60,8 @@ def briefs_from_observation(values, drop_error_m, barriers=()):
   return tuple(planner_lib.MissionBrief(
       pickup_xy_m=(values[i], values[i + 1]), drop_xy_m=drop,
       drop_error_m=float(drop_error_m),
-      barrier_entrances_x_m=tuple(float(x) for x in np.ravel(barriers)))
+      barrier_entrances_x_m=tuple(float(x) for x in np.ravel(barriers)),
+      time_limit_s=float(time_limit_s))
                 for i in range(0, len(values) - 2, 2))
 
 
@@ -143,6 +149,9 @@ class ReturnFlight:
   def observe_load(self, carried_mass_kg):
     del carried_mass_kg
 
+  def observe_disturbance(self, external_accel_m_s2, dt_s):
+    del external_accel_m_s2, dt_s
+
   def step(self, time_s, payload_estimate, passage_estimate, tip_forces_n,
            *more_estimates):
     """The members' command; what the cameras saw does not matter here."""
@@ -186,7 +195,7 @@ class RelayAgent(ScriptedAgent):
   def _start(self, time_s, position, obs):
     self._briefs = briefs_from_observation(
         obs['mission_brief'], self._data_sheet.drop_zone_brief_error_m,
-        barriers=obs.get('barrier_brief', ()))
+        barriers=obs.get('barrier_brief', ()), time_limit_s=self._time_limit_s)
     self._start_leg(time_s, position, self._briefs[0])
 
   def _start_leg(self, time_s, position, brief):

@@ -171,6 +171,7 @@ class ScriptedAgent:
       self._disturbance_m_s2 = state.external_accel_m_s2
       self.tracking.update(reference.position, state.position, self._dt_s)
       self.gusts.update(state.external_accel_m_s2, self._dt_s)
+      self.planner.observe_disturbance(state.external_accel_m_s2, self._dt_s)
       self.controller.lateral_stiffening = (
           self.controller.gains.gust_stiffening(self.gusts.sd_m_s2))
     thrusts = self.controller(

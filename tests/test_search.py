@@ -1,0 +1,95 @@
+"""The planner's search for a payload the wind has moved off its pad."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from agents import planner as planner_lib
+from agents.perception_passage import PassageEstimate
+from agents.perception_payload import PayloadEstimate
+from entities.quadcopter import MorphingQuadcopter
+
+DT_S = 0.02
+BRIEF = planner_lib.MissionBrief(pickup_xy_m=(2.0, 0.0), drop_xy_m=(5.0, 0.0),
+                                 time_limit_s=90.0)
+PASSAGE = PassageEstimate(width_m=0.6, centre_y_m=0.0, entrance_x_m=3.4)
+# The down camera's view from the flight height: about 1 m to each side.
+VIEW_M = 1.0
+
+
+@pytest.fixture(scope='module')
+def calibration():
+  return MorphingQuadcopter().calibration()
+
+
+def _fly_in_wind(calibration, payload_xy_m, wind_accel_m_s2, brief=BRIEF,
+                 until_phase='descent'):
+  """Steps the planner in a steady wind; the payload lies at `payload_xy_m`
+  (None: nowhere) and is seen when within `VIEW_M` of the vehicle."""
+  planner = planner_lib.MissionPlanner(calibration)
+  planner.start(0.0, np.array([0.0, 0.0, 0.565]), brief)
+  phases, centres = [planner.phase], []
+  for step in range(int(brief.time_limit_s / DT_S)):
+    t = step * DT_S
+    here = planner.reference(t).position
+    payload = None
+    if (payload_xy_m is not None and step % 10 == 0
+        and planner.wants_down_camera()
+        and np.linalg.norm(here[:2] - payload_xy_m) < VIEW_M):
+      payload = PayloadEstimate(
+          position_xy_m=np.array(payload_xy_m, float), width_m=0.15,
+          length_m=0.15, height_m=0.15, shape='sphere', yaw_rad=0.0,
+          pixel_area=300.0)
+    passage = PASSAGE if planner.wants_front_camera() else None
+    planner.observe_disturbance(wind_accel_m_s2, DT_S)
+    planner.step(t, payload, passage, np.zeros(4))
+    if planner.phase != phases[-1]:
+      phases.append(planner.phase)
+      centres.append(planner.search_centre_xy_m.copy())
+    if planner.phase == until_phase or planner.done:
+      break
+  return planner, phases, np.array(centres)
+
+
+def test_a_payload_rolled_downwind_is_found_and_gone_down_to(calibration):
+  rolled = (2.0, 1.3)
+  planner, phases, _ = _fly_in_wind(calibration, rolled, (0.0, 0.6, 0.0))
+  assert planner.search_steps >= 1
+  assert phases[-1] == 'descent'
+  np.testing.assert_allclose(planner.payload.position_xy_m, rolled)
+
+
+def test_without_wind_the_pickup_is_surveyed_again_not_left(calibration):
+  planner, phases, centres = _fly_in_wind(calibration, (2.0, 1.3), (0, 0, 0))
+  assert planner.search_steps == 0
+  np.testing.assert_allclose(centres, np.tile(BRIEF.pickup_xy_m,
+                                              (len(centres), 1)))
+  assert planner.abort_reason == 'payload_not_found'
+  assert phases[-2:] == ['landing', 'landed']
+
+
+@pytest.mark.parametrize('wind', [(0.0, 0.6, 0.0), (-0.6, -0.3, 0.0)])
+def test_the_search_is_bounded_by_the_hall_and_ends_in_a_safe_landing(
+    calibration, wind):
+  planner, phases, centres = _fly_in_wind(calibration, None, wind)
+  p = planner.parameters
+  assert 1 <= planner.search_steps <= p.max_search_steps
+  assert np.all(np.abs(centres[:, 1]) <= p.search_half_width_m + 1e-9)
+  assert np.all(centres[:, 0] >= -0.9 - 1e-9)
+  assert planner.abort_reason == 'payload_not_found'
+  assert phases[-2:] == ['landing', 'landed']
+
+
+def test_a_search_stops_when_the_mission_would_no_longer_fit(calibration):
+  """A step is taken while it fits in the time limit; its circle ends as
+  soon as the grasp and the rest of the mission would not."""
+  p = planner_lib.PlannerParameters()
+  brief = dataclasses.replace(BRIEF, time_limit_s=55.0)
+  planner, phases, _ = _fly_in_wind(calibration, None, (0.0, 0.6, 0.0),
+                                    brief=brief)
+  rest_s = p.align_and_descend_s + p.grasp_to_exit_s
+  assert 1 <= planner.search_steps < p.max_search_steps
+  assert planner.abort_reason == 'payload_not_found'
+  assert planner.abort_time_s <= brief.time_limit_s - rest_s + DT_S
+  assert phases[-2:] == ['landing', 'landed']
