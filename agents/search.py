@@ -9,9 +9,9 @@ bounded in number and each must fit in the brief's time limit; past them
 the planner refuses (`payload_not_found`) with a safe landing.
 
 The payload is then the object nearest the search centre, as it was the
-one nearest the nominal pickup: a payload rolled away is followed, a
-distractor by the pad is not taken for it while the payload is in view
-nearer the new centre.
+one nearest the nominal pickup. A distractor lying nearer the new centre
+than the payload would be taken for it: neither the object's size nor its
+motion is used yet to tell them apart.
 """
 
 import numpy as np
