@@ -39,11 +39,16 @@ class PlannerParameters:
   # views.
   search_step_m: float = 1.2
   max_search_steps: int = 4
-  # The hall's walls stand 3 m either side of its axis (the site plan):
-  # the circle's centre stays this far from it, clear of them.
-  search_half_width_m: float = 2.4
-  # Steady wind acceleration (m/s^2) below this names no direction.
-  min_wind_accel_m_s2: float = 0.05
+  # The hall's walls (the site plan): 3 m either side of its axis, the
+  # west one at x = -1.5 m. The circle stays clear of them by its radius,
+  # the open members' reach and this margin.
+  hall_half_width_m: float = 3.0
+  hall_west_x_m: float = -1.5
+  search_wall_margin_m: float = 0.3
+  # Steady wind acceleration (m/s^2) below this names no direction: the
+  # estimator's external force also holds model errors (realistic
+  # calibrations: up to about 0.25 m/s^2), harsh winds give 0.4 to 1.3.
+  min_wind_accel_m_s2: float = 0.3
   # The time constant (s) of the mean over which the wind is judged.
   wind_mean_time_s: float = 5.0
   # A step: the move there and the circle's first frames (2 s); then, over

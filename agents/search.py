@@ -16,12 +16,6 @@ motion is used yet to tell them apart.
 
 import numpy as np
 
-# The hall's west wall (x, m) of the site plan, and how far from it the
-# circle's centre stays.
-_HALL_WEST_X_M = -1.5
-_WALL_CLEARANCE_M = 0.6
-
-
 class PayloadSearch:
   """The search phases' state and steps, mixed into the mission planner."""
 
@@ -72,20 +66,22 @@ class PayloadSearch:
     return goal
 
   def _clamp_to_hall(self, xy_m):
-    """Keeps the circle inside the hall and short of the barrier."""
+    """Keeps the circle inside the hall and short of the barrier, the open
+    members clear of both."""
     p = self._p
+    reach = self._calibration.reach_at(
+        self.grasp.open_fraction * self._calibration.theta_max_rad)
+    clear_of_walls = p.scouting_radius_m + reach + p.search_wall_margin_m
     x_hi = np.inf
     passage = self.beliefs.passage_guess()
     entrances = ([passage.entrance_x_m] if passage is not None
                  else list(self._brief.barrier_entrances_x_m))
     if entrances:
-      reach = self._calibration.reach_at(
-          self.grasp.open_fraction * self._calibration.theta_max_rad)
       x_hi = (min(entrances) - p.barrier_clearance_m - reach
               - p.min_scouting_radius_m)
-    x = float(np.clip(xy_m[0], _HALL_WEST_X_M + _WALL_CLEARANCE_M, x_hi))
-    y = float(np.clip(xy_m[1], -p.search_half_width_m, p.search_half_width_m))
-    return np.array([x, y])
+    x = float(np.clip(xy_m[0], p.hall_west_x_m + clear_of_walls, x_hi))
+    y_max = p.hall_half_width_m - clear_of_walls
+    return np.array([x, float(np.clip(xy_m[1], -y_max, y_max))])
 
   def _search_time_allows(self, time_s, needed_s):
     """Whether `needed_s` of searching, then the grasp and the rest of the

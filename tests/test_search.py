@@ -75,8 +75,12 @@ def test_the_search_is_bounded_by_the_hall_and_ends_in_a_safe_landing(
   planner, phases, centres = _fly_in_wind(calibration, None, wind)
   p = planner.parameters
   assert 1 <= planner.search_steps <= p.max_search_steps
-  assert np.all(np.abs(centres[:, 1]) <= p.search_half_width_m + 1e-9)
-  assert np.all(centres[:, 0] >= -0.9 - 1e-9)
+  # The open members, on the circle, stay clear of the walls.
+  reach = max(calibration.reach_at(0.0),
+              calibration.reach_at(calibration.theta_max_rad))
+  clear_m = p.scouting_radius_m + reach
+  assert np.all(np.abs(centres[:, 1]) + clear_m < p.hall_half_width_m)
+  assert np.all(centres[:, 0] - clear_m > p.hall_west_x_m)
   assert planner.abort_reason == 'payload_not_found'
   assert phases[-2:] == ['landing', 'landed']
 
