@@ -45,9 +45,11 @@ class PlannerParameters:
   hall_half_width_m: float = 3.0
   hall_west_x_m: float = -1.5
   search_wall_margin_m: float = 0.3
-  # Steady wind acceleration (m/s^2) below this names no direction: the
-  # estimator's external force also holds model errors (realistic
-  # calibrations: up to about 0.25 m/s^2), harsh winds give 0.4 to 1.3.
+  # Steady wind acceleration (m/s^2) below this names no direction. Harsh
+  # winds read 0.4 to 1.3; the estimator's external force also holds model
+  # errors: one realistic flight read 0.3 to 0.55 pointing 75 deg away
+  # from where its payload rolled (the search then finds nothing, and
+  # refuses later than it would have).
   min_wind_accel_m_s2: float = 0.3
   # The time constant (s) of the mean over which the wind is judged.
   wind_mean_time_s: float = 5.0
