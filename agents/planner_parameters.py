@@ -47,7 +47,7 @@ class PlannerParameters:
   search_wall_margin_m: float = 0.3
   # Steady wind acceleration (m/s^2) below this names no direction. Harsh
   # winds read 0.4 to 1.3; the estimator's external force also holds model
-  # errors: one realistic flight read 0.3 to 0.55 pointing 75 deg away
+  # errors: one realistic flight read 0.3 to 0.55 pointing about 70 deg away
   # from where its payload rolled (the search then finds nothing, and
   # refuses later than it would have).
   min_wind_accel_m_s2: float = 0.3
