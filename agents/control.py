@@ -499,7 +499,23 @@ def _wrap(angle_rad):
   return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
 
 
-class TrackingMonitor:
+class _RunningMemory:
+  """An exponential memory of `time_constant_s`: the running statistics of
+  the monitors below, which say how much of it is filled (`_weight`)."""
+
+  def __init__(self, time_constant_s):
+    if not 0.0 < time_constant_s < math.inf:
+      raise ValueError(f'time_constant_s={time_constant_s!r} must be a '
+                       'positive number of seconds')
+    self._time_constant_s = float(time_constant_s)
+    self.reset()
+
+  def _keep(self, dt_s):
+    """The share of the memory kept over `dt_s`."""
+    return math.exp(-dt_s / self._time_constant_s)
+
+
+class TrackingMonitor(_RunningMemory):
   """How far the vehicle strays from its reference sideways, as it flies.
 
   A running RMS of the horizontal error between the reference and the
@@ -509,11 +525,7 @@ class TrackingMonitor:
   """
 
   def __init__(self, time_constant_s=10.0):
-    if not 0.0 < time_constant_s < math.inf:
-      raise ValueError(f'time_constant_s={time_constant_s!r} must be a '
-                       'positive number of seconds')
-    self._time_constant_s = float(time_constant_s)
-    self.reset()
+    super().__init__(time_constant_s)
 
   def reset(self):
     self._mean_square_m2 = 0.0
@@ -530,7 +542,7 @@ class TrackingMonitor:
     """Takes one control step's error into the running RMS."""
     ex = float(reference_xy_m[0]) - float(position_xy_m[0])
     ey = float(reference_xy_m[1]) - float(position_xy_m[1])
-    keep = math.exp(-dt_s / self._time_constant_s)
+    keep = self._keep(dt_s)
     # A bias-corrected exponential mean: the weight tells how much of the
     # memory is filled, so the first seconds are not read as near zero.
     self._mean_square_m2 = keep * self._mean_square_m2 + (1.0 - keep) * (
@@ -538,7 +550,7 @@ class TrackingMonitor:
     self._weight = keep * self._weight + (1.0 - keep)
 
 
-class GustMonitor:
+class GustMonitor(_RunningMemory):
   """How much the estimated horizontal external acceleration wanders.
 
   A running standard deviation (memory `time_constant_s`) of the
@@ -548,11 +560,7 @@ class GustMonitor:
   """
 
   def __init__(self, time_constant_s=5.0):
-    if not 0.0 < time_constant_s < math.inf:
-      raise ValueError(f'time_constant_s={time_constant_s!r} must be a '
-                       'positive number of seconds')
-    self._time_constant_s = float(time_constant_s)
-    self.reset()
+    super().__init__(time_constant_s)
 
   def reset(self):
     self._mean = (0.0, 0.0)
@@ -570,7 +578,7 @@ class GustMonitor:
 
   def update(self, external_accel_m_s2, dt_s):
     ax, ay = float(external_accel_m_s2[0]), float(external_accel_m_s2[1])
-    keep = math.exp(-dt_s / self._time_constant_s)
+    keep = self._keep(dt_s)
     new = 1.0 - keep
     self._mean = (keep * self._mean[0] + new * ax,
                   keep * self._mean[1] + new * ay)

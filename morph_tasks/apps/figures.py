@@ -173,6 +173,19 @@ def _payload_columns(trace):
           for index, stem in found]
 
 
+def _plot_paths(ax, trace, axis):
+  """The reference's, the vehicle's and every payload's path in x and
+  `axis` ('y' or 'z')."""
+  ax.plot(_column(trace, 'reference_x_m'),
+          _column(trace, f'reference_{axis}_m'), '--', color='k', lw=1,
+          label='reference')
+  ax.plot(_column(trace, 'x_m'), _column(trace, f'{axis}_m'), color='C0',
+          label='vehicle')
+  for i, (label, x, y, z) in enumerate(_payload_columns(trace)):
+    ax.plot(_column(trace, x), _column(trace, y if axis == 'y' else z),
+            color=f'C{3 + i}', label=label)
+
+
 def draw_xz_path(ax, trace, sketch):
   """The side view: vehicle, payloads and reference in X-Z, the barriers'
   x-spans shaded, and every opening as a patch from its bottom to its top.
@@ -198,13 +211,7 @@ def draw_xz_path(ax, trace, sketch):
         (x_lo, block.z_range_m[0]), x_hi - x_lo,
         block.z_range_m[1] - block.z_range_m[0], color=OBSTACLE_COLOUR,
         alpha=0.5, gid='obstacle'))
-  ax.plot(_column(trace, 'reference_x_m'), _column(trace, 'reference_z_m'),
-          '--', color='k', lw=1, label='reference')
-  ax.plot(_column(trace, 'x_m'), _column(trace, 'z_m'), color='C0',
-          label='vehicle')
-  for i, (label, x, _, z) in enumerate(_payload_columns(trace)):
-    ax.plot(_column(trace, x), _column(trace, z), color=f'C{3 + i}',
-            label=label)
+  _plot_paths(ax, trace, 'z')
   ax.set_xlim(*sketch.x_range_m)
   ax.set_ylim(0.0, z_top)
   ax.set_title(f'X-Z path ({len(sketch.openings)} opening'
@@ -241,13 +248,7 @@ def draw_xy_path(ax, trace, sketch):
   pickups = np.asarray(sketch.pickups_xy_m, float)
   ax.plot(pickups[:, 0], pickups[:, 1], 'x', color='k', ms=7,
           label='pickup')
-  ax.plot(_column(trace, 'reference_x_m'), _column(trace, 'reference_y_m'),
-          '--', color='k', lw=1, label='reference')
-  ax.plot(_column(trace, 'x_m'), _column(trace, 'y_m'), color='C0',
-          label='vehicle')
-  for i, (label, x, y, _) in enumerate(_payload_columns(trace)):
-    ax.plot(_column(trace, x), _column(trace, y), color=f'C{3 + i}',
-            label=label)
+  _plot_paths(ax, trace, 'y')
   ax.set_xlim(*sketch.x_range_m)
   ax.set_ylim(-sketch.half_width_m, sketch.half_width_m)
   ax.set_aspect('equal')
