@@ -8,8 +8,8 @@ The sub-task is `agents.hover_align.HoverAlignEnv`: the learner moves the
 set point that the project's PID flies, from its own sensors and the
 mission brief ('state') or those plus the down camera's picture
 ('camera'). For each variant this writes <output_dir>/<variant>/ with the
-Monitor log of every training episode and the trained model, then
-summary.json (wall times, evaluation) and learning_curve.png.
+Monitor log of every training episode, PPO's progress.csv and the trained
+model, then summary.json (wall times, evaluation) and learning_curve.png.
 """
 
 import csv
@@ -61,6 +61,7 @@ def train(variant, total_steps, task, seed, output_dir):
   """Trains one variant; returns (model, wall time in s)."""
   # pylint: disable=g-import-not-at-top
   from stable_baselines3 import PPO
+  from stable_baselines3.common import logger
   from stable_baselines3.common.monitor import Monitor
   from agents.hover_align import HoverAlignEnv
   env = Monitor(HoverAlignEnv(task=task, camera=variant == 'camera',
@@ -70,6 +71,9 @@ def train(variant, total_steps, task, seed, output_dir):
   kwargs = dict(PPO_KWARGS[variant])
   model = PPO(kwargs.pop('policy'), env, seed=seed, device='cpu', verbose=0,
               **kwargs)
+  # PPO's training statistics beside the Monitor log (SB3 would otherwise
+  # make an SB3-<date> folder in the system's temporary directory).
+  model.set_logger(logger.configure(output_dir, ['csv']))
   started = time.perf_counter()
   model.learn(total_timesteps=total_steps)
   wall_s = time.perf_counter() - started

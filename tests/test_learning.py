@@ -72,8 +72,12 @@ _TRAIN_AFTER_RENDER = textwrap.dedent("""
     import torch
     torch.set_num_threads(1)  # Threads fight over the 2 cores: 4x slower.
     from stable_baselines3 import PPO
+    from stable_baselines3.common import logger
     model = PPO('MultiInputPolicy', env, n_steps=128, batch_size=64,
                 n_epochs=1, seed=0, device='cpu')
+    # No output formats: otherwise SB3 leaves an empty SB3-<date> folder
+    # in the system's temporary directory on every run.
+    model.set_logger(logger.Logger(folder=None, output_formats=[]))
     model.learn(total_timesteps=256)
     print('llvm_in_global_scope', rendering.llvm_in_global_scope())
     print('triton_loaded', 'triton._C.libtriton' in sys.modules)
