@@ -4,9 +4,9 @@ Each payload is a leg flown by the single-payload `MissionPlanner` (take-off
 in place, approach, scouting, grasp, passage, release, exit), with the
 brief of that payload's pickup. The payloads are set down side by side in
 the zone: leg k releases at the zone's centre plus its slot's offset. Between
-legs the vehicle flies back through the passage with its members closed,
-along the centre line it came by, to the viewpoint before the entrance,
-where the next leg takes off in place. The zone's centre the first leg found
+legs the vehicle flies back with its members closed through every opening
+it came by, last first, each along the centre line it came by, to the
+viewpoint before the first entrance, where the next leg takes off in place. The zone's centre the first leg found
 (its marker, under conditions that give the zone only roughly) is the next
 legs' brief.
 
@@ -65,12 +65,53 @@ def briefs_from_observation(values, drop_error_m, barriers=(),
                 for i in range(0, len(values) - 2, 2))
 
 
+@dataclasses.dataclass(frozen=True)
+class OpeningFlown:
+  """One opening as a leg flew through it, for the flight back (m)."""
+  centre_y_m: float  # Its centre line, as the front camera placed it.
+  before_x_m: float  # The viewpoint before its entrance.
+  beyond_x_m: float  # Where the straight leg through it ended.
+
+
+def return_waypoints_m(openings, height_m):
+  """The points the flight back passes, in order, after the last release.
+
+  Through every opening in reverse, each along its centre line from where
+  the leg through it ended to the viewpoint before it: the way the leg
+  came, its straight lines flown backwards, so that between two barriers
+  the vehicle crosses only the room the leg crossed.
+
+  Raises:
+    ValueError: no openings (a leg is done only beyond one).
+  """
+  if not openings:
+    raise ValueError(f'openings={tuple(openings)!r}: the flight back needs '
+                     'at least one opening')
+  return [np.array([x_m, opening.centre_y_m, height_m])
+          for opening in reversed(openings)
+          for x_m in (opening.beyond_x_m, opening.before_x_m)]
+
+
 class RelayLeg(planner_lib.MissionPlanner):
-  """The mission planner for one payload, releasing it in its slot."""
+  """The mission planner for one payload, releasing it in its slot.
+
+  It notes each opening as it enters it (`openings_flown`), for the flight
+  back.
+  """
 
   def __init__(self, calibration, parameters, drop_offset_m):
     self._drop_offset_m = np.asarray(drop_offset_m, float)
+    self.openings_flown = []
     super().__init__(calibration, parameters)
+
+  def _enter(self, phase, time_s, segment):
+    super()._enter(phase, time_s, segment)
+    if phase == 'passage':
+      self.openings_flown.append(OpeningFlown(
+          centre_y_m=float(self.passage.centre_y_m),
+          before_x_m=float(self.passage.entrance_x_m
+                           - self._p.passage_view_distance_m),
+          beyond_x_m=float(segment.goal.position[0])))
 
   def _release_over(self, time_s, target_xy_m, source):
     """Over the zone's centre (as seen or told) plus this payload's slot."""
@@ -86,14 +127,15 @@ class RelayLeg(planner_lib.MissionPlanner):
 
 
 class ReturnFlight:
-  """Back through the passage, members closed, after a delivered payload.
+  """Back through every opening, members closed, after a delivered payload.
 
-  Two segments planned from where the leg's reference ended: to the point
-  beyond the passage where the leg's carry through it ended (on the
-  passage's centre line, level with the zone), then along that line back
-  through it to the viewpoint the leg judged it from. It looks for nothing
-  and grasps nothing; it has the planner's interface that the scripted
-  agent uses.
+  One segment to each of `return_waypoints_m`, planned from where the
+  leg's reference ended: to where the leg's carry through the last opening
+  ended (on its centre line, level with the zone), back along that line
+  through it to the viewpoint the leg judged it from, and so on through
+  the openings before it, to the viewpoint before the first. It looks for
+  nothing and grasps nothing; it has the planner's interface that the
+  scripted agent uses.
   """
 
   phase = 'return'
@@ -106,18 +148,17 @@ class ReturnFlight:
     self.passage = leg.passage
     self.brief = leg.brief
     self._p = parameters
-    flight = leg.parameters
-    height = flight.flight_height_m
-    centre_y = leg.passage.centre_y_m
-    beyond = np.array([leg.brief.drop_xy_m[0], centre_y, height])
-    self.goal = np.array([
-        leg.passage.entrance_x_m - flight.passage_view_distance_m, centre_y,
-        height])
+    waypoints = return_waypoints_m(leg.openings_flown,
+                                   leg.parameters.flight_height_m)
+    self.goal = waypoints[-1]
     # Closed, the members are narrower than any passage the payload passed.
     self.grasp.set_open_fraction(time_s, 1.0)
-    first = self._move(leg.reference(time_s), beyond, time_s)
-    self._segments = [first, self._move(first.goal, self.goal,
-                                        first.end_time_s)]
+    self._segments = []
+    start, start_s = leg.reference(time_s), time_s
+    for waypoint in waypoints:
+      segment = self._move(start, waypoint, start_s)
+      self._segments.append(segment)
+      start, start_s = segment.goal, segment.end_time_s
 
   def _move(self, start, goal, time_s):
     distance = float(np.linalg.norm(goal - start.position))

@@ -5,13 +5,17 @@ import os
 
 import numpy as np
 import pytest
+from dm_control import composer
 
 import agents
 import morph_tasks
+from agents import relay
 from arenas.transport import PayloadLayout
 from arenas.transport import TransportArena
 from entities import quadcopter
 from entities.payloads import Payload
+from morph_tasks import conditions as conditions_lib
+from morph_tasks import environment
 from morph_tasks import episode
 from morph_tasks import metrics as metrics_lib
 from morph_tasks import registry
@@ -195,3 +199,36 @@ def test_the_trace_holds_every_payloads_path(relay_mission):
     assert (x_m[0], y_m[0]) == pytest.approx(pad.xy_m, abs=0.01)
     assert np.hypot(x_m[-1] - zone.xy_m[0],
                     y_m[-1] - zone.xy_m[1]) <= zone.radius_m
+
+
+def test_the_flight_back_passes_every_opening_last_first():
+  openings = [relay.OpeningFlown(centre_y_m=0.35, before_x_m=1.8,
+                                 beyond_x_m=4.1),
+              relay.OpeningFlown(centre_y_m=-0.35, before_x_m=4.4,
+                                 beyond_x_m=6.9)]
+  waypoints = relay.return_waypoints_m(openings, height_m=1.5)
+  np.testing.assert_allclose(waypoints, [[6.9, -0.35, 1.5], [4.4, -0.35, 1.5],
+                                         [4.1, 0.35, 1.5], [1.8, 0.35, 1.5]])
+  with pytest.raises(ValueError, match='openings'):
+    relay.return_waypoints_m([], height_m=1.5)
+
+
+def test_a_relay_across_a_slalom_flies_back_through_both_openings():
+  """slalom_box's two slits with a box and a sphere: each leg's way there and
+  the one flight back go through each opening, touching no wall."""
+  layout = dataclasses.replace(
+      registry.layout_for('slalom_box'), pickup_y_m=-0.6,
+      more_payloads=(PayloadLayout(shape='sphere', pickup_y_m=0.6),),
+      drop_zone_radius_m=(registry.RELAY_PAYLOAD_SPACING_M / 2
+                          + registry.RELAY_PAYLOAD_ROOM_M))
+  task = registry.transport_task(layout, conditions_lib.resolve('ideal'))
+  env = environment.Environment(
+      task, time_limit=task.time_limit_s, random_state=0,
+      raise_exception_on_physics_error=False,
+      strip_singleton_obs_buffer_dim=True,
+      delayed_observation_padding=composer.ObservationPadding.INITIAL_VALUE)
+  metrics = runner.run_episode(env, agents.agent_for(env)).metrics
+  assert metrics['success'], metrics['failure_reason']
+  assert metrics['wall_contacts'] == 0
+  assert [(o['crossings_forward'], o['crossings_back'])
+          for o in metrics['openings']] == [(2, 1), (2, 1)]
