@@ -240,7 +240,7 @@ class Conditions:
       value = getattr(self, field.name)
       if field.metadata['kind'] == _RANGE:
         low, high = _as_range(value)
-        stream = np.random.RandomState(
+        stream = seeded_random_state(
             [base_seed, zlib.crc32(field.name.encode())])
         value = float(stream.uniform(low, high)) if high > low else low
       values[field.name] = value
@@ -314,12 +314,36 @@ class DataSheet:
   drop_zone_marker_radii_m: object
 
 
+class _NoEntropy(np.random.bit_generator.ISeedSequence):
+  """A seed sequence of zeros, for a generator that is seeded again at once.
+
+  `MT19937()` hashes fresh OS entropy into its 624 words (about 0.1 ms), and
+  `RandomState(seed)` then overwrites every one of them with the legacy
+  seeding: over a reset's few dozen streams that unused hashing is the cost
+  of the whole draw.
+  """
+
+  def generate_state(self, n_words, dtype=np.uint32):
+    return np.zeros(n_words, dtype=dtype)
+
+
+_NO_ENTROPY = _NoEntropy()
+
+
+def seeded_random_state(seed):
+  """`np.random.RandomState(seed)`, the same state bit for bit, built
+  without drawing OS entropy first."""
+  random_state = np.random.RandomState(np.random.MT19937(_NO_ENTROPY))
+  random_state.seed(seed)  # The legacy seeding, as RandomState(seed)'s.
+  return random_state
+
+
 class _DrawnStreams:
   """What a `DrawnConditions` adds to its fields."""
 
   def stream(self, name):
     """A random state of its own for one effect of this episode."""
-    return np.random.RandomState([self.seed, zlib.crc32(name.encode())])
+    return seeded_random_state([self.seed, zlib.crc32(name.encode())])
 
 
 DrawnConditions = dataclasses.make_dataclass(

@@ -114,3 +114,14 @@ def test_data_sheet_states_typical_values_not_the_draw():
 def test_readme_table_is_the_presets():
   readme = pathlib.Path(__file__).resolve().parents[1] / 'README.md'
   assert conditions_lib.markdown_table() in readme.read_text()
+
+
+@pytest.mark.parametrize('seed', [7, [0, 2 ** 32 - 1], [2 ** 31 - 1, 5, 9]])
+def test_seeded_random_state_is_numpys_bit_for_bit(seed):
+  expected = np.random.RandomState(seed)
+  random_state = conditions_lib.seeded_random_state(seed)
+  assert str(random_state.get_state()) == str(expected.get_state())
+  np.testing.assert_array_equal(random_state.standard_normal(5),
+                                expected.standard_normal(5))
+  np.testing.assert_array_equal(random_state.randint(2 ** 32, size=4),
+                                expected.randint(2 ** 32, size=4))
