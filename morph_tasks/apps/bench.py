@@ -14,8 +14,10 @@ SPEC.md section 8). Pinned to one CPU it measures:
            same start, resetting where the environment's episodes ended, so
            both integrate the same kind of motion. Under the ideal
            conditions, then the same under the `realistic` preset (whose raw
-           steps the realistic model: fluid drag, rotor lag), taking turns
-           each repetition, and the realistic step's time over the ideal's.
+           steps the realistic model: fluid drag, rotor lag), the two
+           taking turns in blocks of 50 control steps (so a slow patch of the
+           machine hits both alike), and the realistic step's time over the
+           ideal's.
   missions a full scripted mission with vision under each of --missions
            (`ideal`, `realistic`, and `realistic_cameras_10_5_hz`: realistic
            with the down camera at 10 Hz and the front camera at 5 Hz):
@@ -164,70 +166,90 @@ def _disable_vision(env):
     obs.enabled = False
 
 
-def measure_env_and_raw(task_name, seed, control_steps, block_steps=100,
-                        conditions='ideal'):
+def measure_env_and_raw(task_name, seed, control_steps, block_steps=50,
+                        conditions=('ideal',)):
   """The env with random actions (cameras off) and raw mj_step, interleaved.
 
-  The env steps uniform random actions; an episode that ends is reset, and
-  the reset counts. Raw replays the same actions on copies of the env's
-  compiled model and start state, restoring that state where an env episode
-  ended (that copy is not timed), so both integrate the same motion. They
-  take turns in blocks of `block_steps` control steps, so a slow patch of a
-  shared machine hits both alike. Times are wall clock and this process's
-  CPU time (which leaves out time the CPU spent on other processes).
+  For each of `conditions` (preset names), an env steps the same uniform
+  random actions; an episode that ends is reset, and the reset counts. Raw
+  replays each env's actions on copies of its compiled model and start
+  state, restoring that state where an env episode ended (that copy is not
+  timed), so both integrate the same motion. All of them take turns in
+  blocks of `block_steps` control steps, so a slow patch of a shared machine
+  hits every condition and raw alike: the ratio of two conditions' step
+  times is measured in the same seconds. Times are wall clock and this
+  process's CPU time (which leaves out time the CPU spent on other
+  processes). Returns {condition: figures}.
   """
-  env = registry.load(task_name, seed=seed, conditions=conditions)
-  _disable_vision(env)
-  spec = env.action_spec()
+  runs = {name: _EnvAndRaw(task_name, seed, name) for name in conditions}
+  spec = next(iter(runs.values())).env.action_spec()
   actions = np.random.RandomState(seed).uniform(
       spec.minimum, spec.maximum, size=(control_steps,) + spec.shape)
-  env.reset()
-  model, start = copy.copy(env.physics.model.ptr), copy.copy(env.physics.data.ptr)
-  data = copy.copy(start)
-  substeps = env.task.physics_steps_per_control_step
-  env_s, raw_s, reset_s, restore_s = (
-      bench_mission.Clock() for _ in range(4))
-  episode_ends = 0
   for block in range(0, control_steps, block_steps):
-    block_actions = actions[block:block + block_steps]
-    ended = []
-    env_s.start()
+    for run in runs.values():
+      run.block(actions[block:block + block_steps])
+  return {name: run.close(control_steps) for name, run in runs.items()}
+
+
+class _EnvAndRaw:
+  """One condition's env and its raw replay, stepped a block at a time."""
+
+  def __init__(self, task_name, seed, conditions):
+    self.env = registry.load(task_name, seed=seed, conditions=conditions)
+    _disable_vision(self.env)
+    self.env.reset()
+    self._model = copy.copy(self.env.physics.model.ptr)
+    self._start = copy.copy(self.env.physics.data.ptr)
+    self._data = copy.copy(self._start)
+    self._substeps = self.env.task.physics_steps_per_control_step
+    self._env_s, self._raw_s, self._reset_s, self._restore_s = (
+        bench_mission.Clock() for _ in range(4))
+    self._episode_ends = 0
+
+  def block(self, block_actions):
+    env, ended = self.env, []
+    self._env_s.start()
     for i, action in enumerate(block_actions):
       if env.step(action).last():
         ended.append(i)
-        reset_s.start()
+        self._reset_s.start()
         env.reset()
-        reset_s.stop()
-    env_s.stop()
-    episode_ends += len(ended)
+        self._reset_s.stop()
+    self._env_s.stop()
+    self._episode_ends += len(ended)
     ended = frozenset(ended)
-    raw_s.start()
+    model, data = self._model, self._data
+    self._raw_s.start()
     for i, action in enumerate(block_actions):
       data.ctrl[:] = action
-      for _ in range(substeps):
+      for _ in range(self._substeps):
         mujoco.mj_step(model, data)
       if i in ended:
-        restore_s.start()
-        data = copy.copy(start)
-        restore_s.stop()
-    raw_s.stop()
-  env.close()
-  # Restoring raw's state is bookkeeping, not stepping.
-  raw_s.wall -= restore_s.wall
-  raw_s.cpu -= restore_s.cpu
-  physics_steps = control_steps * substeps
-  return dict(
-      physics_steps=physics_steps, timestep_s=float(model.opt.timestep),
-      episodes_ended=episode_ends,
-      raw_steps_per_s=physics_steps / raw_s.wall,
-      raw_steps_per_cpu_s=physics_steps / raw_s.cpu,
-      env_steps_per_s=physics_steps / env_s.wall,
-      env_steps_per_cpu_s=physics_steps / env_s.cpu,
-      env_steps_per_s_without_resets=physics_steps / (env_s.wall - reset_s.wall),
-      mean_reset_ms=1e3 * reset_s.wall / max(1, episode_ends),
-      ratio=raw_s.wall / env_s.wall,
-      ratio_cpu=raw_s.cpu / env_s.cpu)
+        self._restore_s.start()
+        data = copy.copy(self._start)
+        self._restore_s.stop()
+    self._raw_s.stop()
+    self._data = data
 
+  def close(self, control_steps):
+    self.env.close()
+    env_s, raw_s, reset_s = self._env_s, self._raw_s, self._reset_s
+    # Restoring raw's state is bookkeeping, not stepping.
+    raw_s.wall -= self._restore_s.wall
+    raw_s.cpu -= self._restore_s.cpu
+    physics_steps = control_steps * self._substeps
+    return dict(
+        physics_steps=physics_steps, timestep_s=float(self._model.opt.timestep),
+        episodes_ended=self._episode_ends,
+        raw_steps_per_s=physics_steps / raw_s.wall,
+        raw_steps_per_cpu_s=physics_steps / raw_s.cpu,
+        env_steps_per_s=physics_steps / env_s.wall,
+        env_steps_per_cpu_s=physics_steps / env_s.cpu,
+        env_steps_per_s_without_resets=(
+            physics_steps / (env_s.wall - reset_s.wall)),
+        mean_reset_ms=1e3 * reset_s.wall / max(1, self._episode_ends),
+        ratio=raw_s.wall / env_s.wall,
+        ratio_cpu=raw_s.cpu / env_s.cpu)
 
 
 def _env_section(runs, conditions):
@@ -375,10 +397,11 @@ def run(task_name, seed, repetitions, control_steps,
                    mujoco_gl=os.environ.get('MUJOCO_GL'), **_versions()),
       command=' '.join(sys.argv), load_average_at_start=os.getloadavg())
   runs, realistic_runs = [], []
-  for _ in range(repetitions):  # Ideal and realistic take turns.
-    runs.append(measure_env_and_raw(task_name, seed, control_steps))
-    realistic_runs.append(measure_env_and_raw(
-        task_name, seed, control_steps, conditions='realistic'))
+  for _ in range(repetitions):  # Ideal and realistic take turns in blocks.
+    run_pair = measure_env_and_raw(task_name, seed, control_steps,
+                                   conditions=('ideal', 'realistic'))
+    runs.append(run_pair['ideal'])
+    realistic_runs.append(run_pair['realistic'])
   report['raw'] = dict(
       physics_steps=runs[0]['physics_steps'],
       timestep_s=runs[0]['timestep_s'],
