@@ -110,6 +110,15 @@ class SensorReading(observable.MJCFFeature):
   def __init__(self, sensors, **kwargs):
     super().__init__('sensordata', sensors, **kwargs)
 
+  def observation_callable(self, physics, random_state=None):
+    # Composer's, with the corruptor and the read in one closure: the
+    # updater calls it every control step, where each extra Python call
+    # costs about as much as the corruptor's arithmetic.
+    read, corruptor = self._callable(physics), self._corruptor
+    if not corruptor:
+      return read
+    return lambda: corruptor(read(), random_state=random_state)
+
   def _callable(self, physics):
     sensors = self._mjcf_element
     sensors = sensors if isinstance(sensors, (list, tuple)) else [sensors]

@@ -156,7 +156,7 @@ class Updater(updater_lib.Updater):
           enabled.update_schedule.append((counter + steps - i,
                                           updater_lib.DEFAULT_DELAY))
       elif kind is _REGULAR:
-        _plan(enabled, counter, steps, search=False)
+        _plan_regular(enabled, counter, steps)
       elif kind is _FIXED:
         self._planned(enabled, counter, steps)
       else:
@@ -229,12 +229,25 @@ def _plan_kind(enabled, steps):
   return _FIXED
 
 
-def _plan(enabled, counter, steps, search=True):
+def _plan_regular(enabled, counter, steps):
+  """`_plan` for a `_REGULAR` observable: its interval and delay are plain
+  numbers (no variation to draw) and no update can go unseen (nothing to
+  drop), so the schedule is extended with those numbers directly."""
+  schedule = enabled.update_schedule
+  interval, delay = enabled.update_interval, enabled.delay
+  last_scheduled_step = schedule[-1][0] if schedule else counter
+  max_step = counter + 2 * steps
+  while last_scheduled_step < max_step:
+    last_scheduled_step += interval
+    schedule.append((last_scheduled_step, delay))
+
+
+def _plan(enabled, counter, steps):
   """Composer's plan for an observable with a delay or an update interval.
 
-  The schedule runs two control steps ahead; with `search`, the updates
-  that no read will see are dropped. As `Updater.prepare_for_next_control_
-  step` in dm_control 1.0.52 does it.
+  The schedule runs two control steps ahead; the updates that no read will
+  see are dropped. As `Updater.prepare_for_next_control_step` in dm_control
+  1.0.52 does it.
   """
   schedule = enabled.update_schedule
   last_scheduled_step = schedule[-1][0] if schedule else counter
@@ -245,5 +258,4 @@ def _plan(enabled, counter, steps, search=True):
     next_delay = updater_lib._call_if_callable(enabled.delay)  # pylint: disable=protected-access
     schedule.append((next_step, next_delay))
     last_scheduled_step = next_step
-  if search:
-    enabled.buffer.drop_unobserved_upcoming_items(schedule, steps)
+  enabled.buffer.drop_unobserved_upcoming_items(schedule, steps)
