@@ -30,6 +30,7 @@ def test_bench_writes_its_report(tmp_path):
                        ('env_realistic', 'steps_per_s'),
                        ('env_realistic', 'ratio_to_raw'),
                        ('env_realistic', 'step_time_to_ideal'),
+                       ('env_realistic', 'constraint_rows'),
                        ('sweep', 'missions_per_hour')):
     stats = report[section][key]
     assert stats['min'] <= stats['median'] <= stats['max']

@@ -205,30 +205,41 @@ class _EnvAndRaw:
     self._env_s, self._raw_s, self._reset_s, self._restore_s = (
         bench_mission.Clock() for _ in range(4))
     self._episode_ends = 0
+    # Constraint rows (contacts, limits) summed over control steps: they set
+    # much of mj_step's cost, and the env's flight and raw's replay of its
+    # actions (without the world's disturbances) part ways.
+    self._env_rows = self._raw_rows = 0
 
   def block(self, block_actions):
     env, ended = self.env, []
+    env_rows = 0
     self._env_s.start()
     for i, action in enumerate(block_actions):
-      if env.step(action).last():
+      timestep = env.step(action)
+      env_rows += env.physics.data.ptr.nefc
+      if timestep.last():
         ended.append(i)
         self._reset_s.start()
         env.reset()
         self._reset_s.stop()
     self._env_s.stop()
+    self._env_rows += env_rows
     self._episode_ends += len(ended)
     ended = frozenset(ended)
     model, data = self._model, self._data
+    raw_rows = 0
     self._raw_s.start()
     for i, action in enumerate(block_actions):
       data.ctrl[:] = action
       for _ in range(self._substeps):
         mujoco.mj_step(model, data)
+      raw_rows += data.nefc
       if i in ended:
         self._restore_s.start()
         data = copy.copy(self._start)
         self._restore_s.stop()
     self._raw_s.stop()
+    self._raw_rows += raw_rows
     self._data = data
 
   def close(self, control_steps):
@@ -241,6 +252,8 @@ class _EnvAndRaw:
     return dict(
         physics_steps=physics_steps, timestep_s=float(self._model.opt.timestep),
         episodes_ended=self._episode_ends,
+        env_constraint_rows=self._env_rows / control_steps,
+        raw_constraint_rows=self._raw_rows / control_steps,
         raw_steps_per_s=physics_steps / raw_s.wall,
         raw_steps_per_cpu_s=physics_steps / raw_s.cpu,
         env_steps_per_s=physics_steps / env_s.wall,
@@ -257,6 +270,8 @@ def _env_section(runs, conditions):
       conditions=conditions,
       physics_steps=runs[0]['physics_steps'],
       episodes_ended=[r['episodes_ended'] for r in runs],
+      constraint_rows=summary(r['env_constraint_rows'] for r in runs),
+      raw_constraint_rows=summary(r['raw_constraint_rows'] for r in runs),
       raw_steps_per_s=summary(r['raw_steps_per_s'] for r in runs),
       raw_steps_per_cpu_s=summary(r['raw_steps_per_cpu_s'] for r in runs),
       steps_per_s=summary(r['env_steps_per_s'] for r in runs),
@@ -467,6 +482,9 @@ def format_table(report):
     row('  env', env['steps_per_s'], 'steps/s')
     row('  env without resets', env['steps_per_s_without_resets'], 'steps/s')
     row('  mean reset', env['mean_reset_ms'], 'ms', digits=2)
+    row('  constraint rows a step, env', env['constraint_rows'], '', digits=1)
+    row('  constraint rows a step, raw', env['raw_constraint_rows'], '',
+        digits=1)
     row('  env / raw (wall)', env['ratio_to_raw'], '', digits=3,
         bar=f'>= {BARS["env_to_raw"]}' if key == 'env' else '')
     row('  env / raw (CPU time)', env['ratio_to_raw_cpu'], '', digits=3)
