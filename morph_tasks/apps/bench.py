@@ -44,7 +44,6 @@ ones (bench_mission.py).
 """
 
 import contextlib
-import copy
 import json
 import os
 import platform
@@ -64,6 +63,7 @@ import numpy as np
 
 from morph_tasks import conditions as conditions_lib
 from morph_tasks import registry
+from morph_tasks.apps import bench_env
 from morph_tasks.apps import bench_mission
 
 # The missions --missions may name: label -> conditions.
@@ -158,111 +158,7 @@ def peak_rss_mb():
   return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 / MB
 
 
-# -- raw mj_step and the composer environment ----------------------------------
-
-
-def _disable_vision(env):
-  for obs in env.task.vehicle.observables.vision:
-    obs.enabled = False
-
-
-def measure_env_and_raw(task_name, seed, control_steps, block_steps=50,
-                        conditions=('ideal',)):
-  """The env with random actions (cameras off) and raw mj_step, interleaved.
-
-  For each of `conditions` (preset names), an env steps the same uniform
-  random actions; an episode that ends is reset, and the reset counts. Raw
-  replays each env's actions on copies of its compiled model and start
-  state, restoring that state where an env episode ended (that copy is not
-  timed), so both integrate the same motion. All of them take turns in
-  blocks of `block_steps` control steps, so a slow patch of a shared machine
-  hits every condition and raw alike: the ratio of two conditions' step
-  times is measured in the same seconds. Times are wall clock and this
-  process's CPU time (which leaves out time the CPU spent on other
-  processes). Returns {condition: figures}.
-  """
-  runs = {name: _EnvAndRaw(task_name, seed, name) for name in conditions}
-  spec = next(iter(runs.values())).env.action_spec()
-  actions = np.random.RandomState(seed).uniform(
-      spec.minimum, spec.maximum, size=(control_steps,) + spec.shape)
-  for block in range(0, control_steps, block_steps):
-    for run in runs.values():
-      run.block(actions[block:block + block_steps])
-  return {name: run.close(control_steps) for name, run in runs.items()}
-
-
-class _EnvAndRaw:
-  """One condition's env and its raw replay, stepped a block at a time."""
-
-  def __init__(self, task_name, seed, conditions):
-    self.env = registry.load(task_name, seed=seed, conditions=conditions)
-    _disable_vision(self.env)
-    self.env.reset()
-    self._model = copy.copy(self.env.physics.model.ptr)
-    self._start = copy.copy(self.env.physics.data.ptr)
-    self._data = copy.copy(self._start)
-    self._substeps = self.env.task.physics_steps_per_control_step
-    self._env_s, self._raw_s, self._reset_s, self._restore_s = (
-        bench_mission.Clock() for _ in range(4))
-    self._episode_ends = 0
-    # Constraint rows (contacts, limits) summed over control steps: they set
-    # much of mj_step's cost, and the env's flight and raw's replay of its
-    # actions (without the world's disturbances) part ways.
-    self._env_rows = self._raw_rows = 0
-
-  def block(self, block_actions):
-    env, ended = self.env, []
-    env_rows = 0
-    self._env_s.start()
-    for i, action in enumerate(block_actions):
-      timestep = env.step(action)
-      env_rows += env.physics.data.ptr.nefc
-      if timestep.last():
-        ended.append(i)
-        self._reset_s.start()
-        env.reset()
-        self._reset_s.stop()
-    self._env_s.stop()
-    self._env_rows += env_rows
-    self._episode_ends += len(ended)
-    ended = frozenset(ended)
-    model, data = self._model, self._data
-    raw_rows = 0
-    self._raw_s.start()
-    for i, action in enumerate(block_actions):
-      data.ctrl[:] = action
-      for _ in range(self._substeps):
-        mujoco.mj_step(model, data)
-      raw_rows += data.nefc
-      if i in ended:
-        self._restore_s.start()
-        data = copy.copy(self._start)
-        self._restore_s.stop()
-    self._raw_s.stop()
-    self._raw_rows += raw_rows
-    self._data = data
-
-  def close(self, control_steps):
-    self.env.close()
-    env_s, raw_s, reset_s = self._env_s, self._raw_s, self._reset_s
-    # Restoring raw's state is bookkeeping, not stepping.
-    raw_s.wall -= self._restore_s.wall
-    raw_s.cpu -= self._restore_s.cpu
-    physics_steps = control_steps * self._substeps
-    return dict(
-        physics_steps=physics_steps, timestep_s=float(self._model.opt.timestep),
-        episodes_ended=self._episode_ends,
-        env_constraint_rows=self._env_rows / control_steps,
-        raw_constraint_rows=self._raw_rows / control_steps,
-        raw_steps_per_s=physics_steps / raw_s.wall,
-        raw_steps_per_cpu_s=physics_steps / raw_s.cpu,
-        env_steps_per_s=physics_steps / env_s.wall,
-        env_steps_per_cpu_s=physics_steps / env_s.cpu,
-        env_steps_per_s_without_resets=(
-            physics_steps / (env_s.wall - reset_s.wall)),
-        mean_reset_ms=1e3 * reset_s.wall / max(1, self._episode_ends),
-        ratio=raw_s.wall / env_s.wall,
-        ratio_cpu=raw_s.cpu / env_s.cpu)
+# -- The env measurement (bench_env.py), as the report shows it ---------------
 
 
 def _env_section(runs, conditions):
@@ -413,7 +309,7 @@ def run(task_name, seed, repetitions, control_steps,
       command=' '.join(sys.argv), load_average_at_start=os.getloadavg())
   runs, realistic_runs = [], []
   for _ in range(repetitions):  # Ideal and realistic take turns in blocks.
-    run_pair = measure_env_and_raw(task_name, seed, control_steps,
+    run_pair = bench_env.measure_env_and_raw(task_name, seed, control_steps,
                                    conditions=('ideal', 'realistic'))
     runs.append(run_pair['ideal'])
     realistic_runs.append(run_pair['realistic'])
