@@ -51,6 +51,12 @@ class GraspParameters:
   # A grasp whose check has not held within this time has failed (longer
   # than the slowest close, from open to theta_max at the squeeze rate).
   time_limit_s: float = 6.0
+  # Closing this much further with some pads touching and none more
+  # joining, the grasp has stalled: the touching members hold the shared
+  # tendon's tension and the others stop short (the forces stay level from
+  # there on, realistic trials read 3.6 N on three pads from theta 1.2 to
+  # 1.8 rad). Failing then saves the rest of the close for the next try.
+  stall_closing_rad: float = 0.3
   # Opening takes this long: the tips leave the payload together, gently
   # (a slower opening lets the last tip push a sphere off at 1 cm/s).
   release_time_s: float = 0.2
@@ -152,6 +158,9 @@ class GraspController:
     self._force_n = 0.0
     self._open_fraction = 0.0
     self._release = None  # (start time, s at the start) while opening.
+    # Pads touching, and the s at which that count last changed.
+    self._contacts = 0
+    self._s_at_contacts = 0.0
     self.status = 'open'
 
   @property
@@ -196,6 +205,8 @@ class GraspController:
     self._held_since_s = None
     self._lost_since_s = None
     self._release = None
+    self._contacts = 0
+    self._s_at_contacts = self._s
     self.status = 'closing'
 
   def command(self, time_s, tip_forces_n):
@@ -235,9 +246,21 @@ class GraspController:
       self._s = min(1.0, self._s + p.squeeze_rate_rad_s
                     / self._calibration.theta_max_rad * dt_s)
     fully_closed = self._s >= 1.0 and self._held_since_s is None
-    if self.status == 'closing' and (fully_closed
+    if self.status == 'closing' and (fully_closed or self._stalled(check)
                                      or elapsed > p.time_limit_s):
       self.status = 'failed'
+
+  def _stalled(self, check):
+    """Whether the members have closed `stall_closing_rad` since the last
+    pad joined, with some but not all of them touching."""
+    p = self._parameters
+    if check.contacts != self._contacts:
+      self._contacts, self._s_at_contacts = check.contacts, self._s
+    closed_rad = (self._s - self._s_at_contacts) * (
+        self._calibration.theta_max_rad)
+    return (0 < check.contacts < p.contacts_required
+            and self._held_since_s is None
+            and closed_rad >= p.stall_closing_rad)
 
   def _hold(self, time_s, dt_s, check, tip_forces_n):
     p = self._parameters

@@ -19,6 +19,7 @@ import numpy as np
 
 from agents import grasp as grasp_lib
 from agents import trajectory
+from entities.vehicle_geometry import MEMBER_AZIMUTHS_DEG
 
 
 class PayloadHandling:
@@ -45,7 +46,6 @@ class PayloadHandling:
     self._carried_mass_kg = float(carried_mass_kg)
 
   def _step_grasp(self, time_s, tip_forces_n):
-    del tip_forces_n
     if self.grasp.status == 'holding':
       self.grasp_record = self.grasp.last_check
       goal = self._end_state().position.copy()
@@ -53,6 +53,7 @@ class PayloadHandling:
       self._enter('lift', time_s,
                   self._vertical(self._end_state(), goal, time_s, slow=True))
     elif self.grasp.status == 'failed':
+      self._correct_aim(tip_forces_n, self._segment.sample(time_s).yaw_rad)
       self.grasp.release(time_s)
       if self.grasp_attempts >= self._p.max_grasp_attempts:
         self._abort(time_s, 'grasp_force_check_failed')
@@ -95,6 +96,32 @@ class PayloadHandling:
     elif self._stage == 3 and self._finished(time_s,
                                              settle_s=self._p.release_open_s):
       self._align(time_s, self.payload, self._end_state())
+
+  def _correct_aim(self, tip_forces_n, yaw_rad):
+    """Moves the next descent's aim away from the pads that felt nothing.
+
+    The shared tendon stops closing when the touching members hold its
+    tension: a member on the side the payload lies away from stays short of
+    it. The payload's face is then farther on that side, and the cage's
+    centre should lie away from it. Untouched pads on opposite sides, or
+    none, or all, name no direction.
+    """
+    p = self._p
+    touching = np.asarray(tip_forces_n, float) > (
+        self.grasp.parameters.contact_threshold_n)
+    if touching.all() or not touching.any():
+      return
+    azimuths = yaw_rad + np.deg2rad(np.asarray(MEMBER_AZIMUTHS_DEG))
+    untouched = np.stack([np.cos(azimuths), np.sin(azimuths)], axis=1)[
+        ~touching].sum(axis=0)
+    if np.linalg.norm(untouched) < 0.5:
+      return
+    correction = self.aim_correction_xy_m - (
+        p.aim_correction_step_m * untouched / np.linalg.norm(untouched))
+    size = np.linalg.norm(correction)
+    if size > p.max_aim_correction_m:
+      correction *= p.max_aim_correction_m / size
+    self.aim_correction_xy_m = correction
 
   def _time_for_another_grasp(self, time_s):
     """Whether another grasp and the rest of the mission fit in the brief's

@@ -105,6 +105,9 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement,
     self.drop_source = None  # 'marker' (seen) or 'brief' (as told).
     self.abort_reason = None
     self.grasp_attempts = 0
+    # Added to the payload's seen position where the cage descends: what
+    # the pads of failed grasps told (`handling`).
+    self.aim_correction_xy_m = np.zeros(2)
     self.grasp_record = None  # The force check at lift-off.
     self.placements = 0
     self.abort_time_s = None
@@ -301,7 +304,8 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement,
     if not self._open_for_descent(time_s, estimate):
       self._abort(time_s, 'payload_too_close_to_barrier')
       return
-    goal = np.array([*estimate.position_xy_m, self._grasp_height_m()])
+    goal = np.array([*(estimate.position_xy_m + self.aim_correction_xy_m),
+                     self._grasp_height_m()])
     self._enter('descent', time_s,
                 self._vertical(self._end_state(), goal, time_s))
 

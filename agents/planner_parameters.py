@@ -125,6 +125,13 @@ class PlannerParameters:
   max_placement_move_m: float = 0.15
   exit_distance_m: float = 1.0
   max_grasp_attempts: int = 3
+  # A grasp that failed with some pads untouched: the tendon's tension stops
+  # the free members short of a payload lying off the cage's centre, so the
+  # next descent aims this much further from the untouched side, up to
+  # `max_aim_correction_m` in all (the hub sat 3-5 cm off in the failed
+  # realistic grasps, where the down camera's fix of the payload was off).
+  aim_correction_step_m: float = 0.03
+  max_aim_correction_m: float = 0.06
   # What the rest of a mission takes, for the brief's time limit (as flown
   # in paper and random missions): another grasp (a set-down or a look
   # from above, a descent, the close) 9 s; from the grasp to the exit 24 s,

@@ -72,6 +72,24 @@ class TestGraspController:
     assert commands[-1] < calibration.theta_max_rad
     assert controller.last_check.passed
 
+  def test_pads_that_stop_short_of_the_fourth_fail_before_full_close(
+      self, calibration):
+    # Three pads hold the tendon's tension and the fourth never joins:
+    # failed once the members have closed `stall_closing_rad` further.
+    controller, commands = self._run(
+        calibration, lambda t: np.array([4.0, 4.0, 4.0, 0.0]) * (t > 1.5))
+    assert controller.status == 'failed'
+    touched = commands[int(1.5 / 0.02)]
+    assert commands[-1] == pytest.approx(
+        touched + controller.parameters.stall_closing_rad, abs=0.02)
+    assert commands[-1] < calibration.theta_max_rad - 0.1
+
+  def test_a_fourth_pad_joining_late_still_holds(self, calibration):
+    controller, _ = self._run(
+        calibration, lambda t: np.array(
+            [4.0, 4.0, 4.0, 4.0 if t > 1.8 else 0.0]) * (t > 1.5))
+    assert controller.status == 'holding'
+
   def test_preshape_reaches_the_envelope(self, calibration):
     controller = grasp.GraspController(calibration)
     controller.begin(0.0, object_width_m=0.2)

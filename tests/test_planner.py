@@ -36,7 +36,7 @@ def _payload(width_m=0.2, xy=(2.05, -0.04)):
 
 def _fly(calibration, payload, passage, grip_force_n=4.0, duration_s=60.0,
          brief=BRIEF, marker=None, settled=None, seen_in=None, slips_in=None,
-         carried_mass_kg=None, placement=None):
+         carried_mass_kg=None, placement=None, pads=(1.0, 1.0, 1.0, 1.0)):
   """Steps the planner; returns the phases entered and the references.
 
   `payload`, `passage` and `marker` are what each camera frame shows: an
@@ -47,7 +47,8 @@ def _fly(calibration, payload, passage, grip_force_n=4.0, duration_s=60.0,
   is held, except in the phase `slips_in`, where they read zero.
   `carried_mass_kg`, if given, is what the thrust says is carried.
   `placement` is what the down camera shows of the carried payload against
-  the marker, when the planner asks for it.
+  the marker, when the planner asks for it. `pads` scales each pad's share
+  of `grip_force_n` (0: that pad never touches).
   """
   if settled is None:
     settled = dataclasses.replace(payload if not callable(payload)
@@ -62,10 +63,11 @@ def _fly(calibration, payload, passage, grip_force_n=4.0, duration_s=60.0,
   for step in range(int(duration_s / DT_S)):
     t = step * DT_S
     camera_frame = step % 10 == 0  # Cameras refresh at 5 Hz.
-    touching = (planner.grasp.status in ('closing', 'holding')
+    # A grasp that has just failed still touches until it opens.
+    touching = (planner.grasp.status in ('closing', 'holding', 'failed')
                 and 'grasp' in entered_s and t - entered_s['grasp'] > 1.0
                 and planner.phase != slips_in)
-    forces = np.full(4, grip_force_n if touching else 0.0)
+    forces = np.asarray(pads) * (grip_force_n if touching else 0.0)
     seen = lambda thing, wanted: (
         (thing(step // 10) if callable(thing) else thing)
         if camera_frame and wanted else None)
@@ -153,6 +155,34 @@ def test_a_grasp_that_would_not_fit_the_time_limit_is_refused(calibration):
   assert planner.abort_reason == 'no_time_to_grasp_again'
   assert phases[-2:] == ['landing', 'landed']
   assert planner.entered_s['landed'] < limit_s
+
+
+def test_a_grasp_short_of_one_pad_aims_the_next_away_from_it(calibration):
+  # Pad 3 (azimuth 270 deg, turned by the payload's yaw) never touches: each
+  # new descent aims a step further from it, up to the correction's bound.
+  planner, _, references, _ = _fly(
+      calibration, _payload(),
+      PassageEstimate(width_m=0.6, centre_y_m=0.0, entrance_x_m=3.2),
+      pads=(1.0, 1.0, 1.0, 0.0))
+  assert planner.grasp_attempts == planner.parameters.max_grasp_attempts
+  assert planner.abort_reason == 'grasp_force_check_failed'
+  grasped_at = [r.position[:2] for r, phase in zip(references,
+                                                   planner.step_phases)
+                if phase == 'grasp']
+  starts = np.unique(np.round(grasped_at, 6), axis=0)
+  yaw = _payload().yaw_rad
+  away_from_pad_3 = np.array([-np.cos(yaw + 1.5 * np.pi),
+                              -np.sin(yaw + 1.5 * np.pi)])
+  step_m = planner.parameters.aim_correction_step_m
+  offsets = np.array(starts) - _payload().position_xy_m
+  expected = [k * step_m * away_from_pad_3 for k in range(3)]
+  for offset in offsets:
+    assert min(np.linalg.norm(offset - e) for e in expected) < 1e-3
+  assert len(offsets) == 3
+  np.testing.assert_allclose(planner.aim_correction_xy_m,
+                             3 * step_m * away_from_pad_3 * min(
+                                 1.0, planner.parameters.max_aim_correction_m
+                                 / (3 * step_m)), atol=1e-9)
 
 
 def test_refuses_a_passage_too_narrow_for_the_compact_frame(calibration):
