@@ -123,13 +123,14 @@ class PayloadHandling:
       correction *= p.max_aim_correction_m / size
     self.aim_correction_xy_m = correction
 
-  def _time_for_another_grasp(self, time_s):
-    """Whether another grasp and the rest of the mission fit in the brief's
-    time limit."""
+  def _time_for_another_grasp(self, time_s, grasp_s=None):
+    """Whether another grasp (`grasp_s`; default a set-down or a look from
+    above first) and the rest of the mission fit in the brief's time limit."""
     p = self._p
+    grasp_s = p.grasp_again_s if grasp_s is None else grasp_s
     rest_s = p.grasp_to_exit_s + (p.marker_placement_s
                                   if self._brief.drop_error_m > 0 else 0.0)
-    return self._time_allows(time_s, p.grasp_again_s + rest_s)
+    return self._time_allows(time_s, grasp_s + rest_s)
 
   def _load_confirmed(self):
     """The tips hold, and the thrust carries more than the bare vehicle."""

@@ -41,7 +41,32 @@ class Placement:
     self._looking_for_marker = False
     over = np.array([*self.drop_target_xy_m, self._p.flight_height_m])
     self._enter('release', time_s,
-                self._move(self._end_state(), over, time_s, carrying=True))
+                self._move(self._end_state(), over, time_s,
+                           yaw_rad=self._release_yaw_rad(), carrying=True))
+
+  def _release_yaw_rad(self):
+    """The yaw that lays a carried cylinder's axis along the wind (None:
+    keep the yaw).
+
+    A lying cylinder rolls across its axis: set down along the wind's mean
+    direction (the estimator's external force over the scouting circles,
+    `search`), it is pushed along its length, where it does not roll (in
+    realistic trials, cylinders released across a steady wind rolled out
+    of the zone seconds after they had come to rest). The grasp faced the
+    payload's sides, so the axis lies along one of the members: its angle
+    in the body is the seen yaw less the grasp's. Of the two yaws that lay
+    it along the wind, the nearer to facing +x, the carry's yaw.
+    """
+    wind = self._wind_accel_xy_m_s2
+    if (self.payload is None or self.payload.shape != 'cylinder'
+        or np.linalg.norm(wind) < self._p.release_wind_accel_m_s2):
+      return None
+    quarter = np.pi / 2
+    seen_yaw = self.payload.yaw_rad
+    grasp_yaw = (seen_yaw + quarter / 2) % quarter - quarter / 2
+    axis_in_body = quarter * np.round((seen_yaw - grasp_yaw) / quarter)
+    yaw = np.arctan2(wind[1], wind[0]) - axis_in_body
+    return float((yaw + quarter) % np.pi - quarter)
 
   def _step_marker_look(self, time_s):
     p = self._p

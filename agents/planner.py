@@ -304,6 +304,13 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement,
     if not self._open_for_descent(time_s, estimate):
       self._abort(time_s, 'payload_too_close_to_barrier')
       return
+    # A long look (a payload that rolled on) can leave too little time for
+    # the grasp and the rest of the mission: refused while it can land.
+    if not self._placing_again and not self._time_for_another_grasp(
+        time_s, self._p.align_and_descend_s):
+      self._abort(time_s, 'no_time_to_grasp_again' if self.grasp_attempts
+                  else 'no_time_to_grasp')
+      return
     goal = np.array([*(estimate.position_xy_m + self.aim_correction_xy_m),
                      self._grasp_height_m()])
     self._enter('descent', time_s,

@@ -102,6 +102,10 @@ class PlannerParameters:
   # below the middle, so the members cage it from underneath.
   contact_height_fraction: float = 0.35
   release_clearance_m: float = 0.02
+  # A carried cylinder is turned to lie along the wind where the wind's
+  # mean acceleration reads at least this (m/s^2); below, its direction is
+  # not trusted and the yaw is kept.
+  release_wind_accel_m_s2: float = 0.1
   release_open_s: float = 0.8
   # Low over the zone, the payload is brought over the marker's centre
   # (where there is a marker to see): settled this long, then frames of the

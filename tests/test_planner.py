@@ -36,7 +36,8 @@ def _payload(width_m=0.2, xy=(2.05, -0.04)):
 
 def _fly(calibration, payload, passage, grip_force_n=4.0, duration_s=60.0,
          brief=BRIEF, marker=None, settled=None, seen_in=None, slips_in=None,
-         carried_mass_kg=None, placement=None, pads=(1.0, 1.0, 1.0, 1.0)):
+         carried_mass_kg=None, placement=None, pads=(1.0, 1.0, 1.0, 1.0),
+         wind_accel_xy_m_s2=None):
   """Steps the planner; returns the phases entered and the references.
 
   `payload`, `passage` and `marker` are what each camera frame shows: an
@@ -48,7 +49,8 @@ def _fly(calibration, payload, passage, grip_force_n=4.0, duration_s=60.0,
   `carried_mass_kg`, if given, is what the thrust says is carried.
   `placement` is what the down camera shows of the carried payload against
   the marker, when the planner asks for it. `pads` scales each pad's share
-  of `grip_force_n` (0: that pad never touches).
+  of `grip_force_n` (0: that pad never touches). `wind_accel_xy_m_s2`, if
+  given, is the estimator's external acceleration at every step.
   """
   if settled is None:
     settled = dataclasses.replace(payload if not callable(payload)
@@ -79,6 +81,8 @@ def _fly(calibration, payload, passage, grip_force_n=4.0, duration_s=60.0,
       on_floor = None
     if carried_mass_kg is not None and planner.grasp.status == 'holding':
       planner.observe_load(carried_mass_kg)
+    if wind_accel_xy_m_s2 is not None:
+      planner.observe_disturbance(np.array([*wind_accel_xy_m_s2, 0.0]), DT_S)
     commands.append(planner.step(
         t, seen(on_floor, down and not releasing),
         seen(passage, planner.wants_front_camera()), forces,
@@ -183,6 +187,41 @@ def test_a_grasp_short_of_one_pad_aims_the_next_away_from_it(calibration):
                              3 * step_m * away_from_pad_3 * min(
                                  1.0, planner.parameters.max_aim_correction_m
                                  / (3 * step_m)), atol=1e-9)
+
+
+@pytest.mark.parametrize('shape, wind, released_yaw', [
+    ('cylinder', (0.3, 0.3), np.pi / 4),  # Its axis along the wind.
+    ('cylinder', (0.0, -0.4), np.pi / 2),  # Either way along it is one.
+    ('cylinder', (0.02, 0.02), 0.0),  # Too weak to name a direction.
+    ('box', (0.3, 0.3), 0.0)])  # Nothing to roll: carried as it flew.
+def test_a_cylinder_is_set_down_along_the_wind(calibration, shape, wind,
+                                               released_yaw):
+  payload = dataclasses.replace(_payload(), shape=shape, length_m=0.3)
+  planner, phases, references, _ = _fly(
+      calibration, payload,
+      PassageEstimate(width_m=0.6, centre_y_m=0.0, entrance_x_m=3.2),
+      wind_accel_xy_m_s2=wind)
+  assert phases[-1] == 'done'
+  yaws = [r.yaw_rad for r, phase in zip(references, planner.step_phases)
+          if phase == 'release']
+  # The seen yaw (0.1 rad) is the cage's: the axis lies along the body's x.
+  assert np.cos(2 * (yaws[-1] - released_yaw)) == pytest.approx(1.0)
+
+
+def test_a_grasp_that_would_start_too_late_is_refused_unflown(calibration):
+  # The limit leaves no time for the first descent, close and the rest of
+  # the mission (as a long look at a payload rolling on can): refused
+  # before the descent, landing well before the limit.
+  limit_s = 40.0
+  planner, phases, _, _ = _fly(
+      calibration, _payload(),
+      PassageEstimate(width_m=0.6, centre_y_m=0.0, entrance_x_m=3.2),
+      brief=dataclasses.replace(BRIEF, time_limit_s=limit_s))
+  assert planner.grasp_attempts == 0
+  assert 'descent' not in phases
+  assert planner.abort_reason == 'no_time_to_grasp'
+  assert phases[-2:] == ['landing', 'landed']
+  assert planner.entered_s['landed'] < limit_s
 
 
 def test_refuses_a_passage_too_narrow_for_the_compact_frame(calibration):
