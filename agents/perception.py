@@ -97,17 +97,40 @@ class FloorView:
 
   `points_m` (H, W, 3) are in the world frame corrected by the floor fit;
   `height_m` (H, W) is each point's height above the floor; `sigma_m`
-  (H, W) its depth noise. `centre_m` and `camera_to_world` are the
-  camera's corrected pose, which project floor points back into the image.
-  `tilt_correction_rad` is how far the fit turned the pose estimate.
+  (H, W) its depth noise; `floor` (H, W) marks the pixels on the fitted
+  plane. `centre_m` and `camera_to_world` are the camera's corrected pose,
+  which project floor points back into the image. `tilt_correction_rad` is
+  how far the fit turned the pose estimate.
+
+  `points_m`, `height_m` and `floor` are whole-frame arrays computed when
+  first read, from the fit's camera-relative points (`relative_m`), plane
+  and levelling rotation: the floor-height estimate reads only the centre,
+  every down frame.
   """
-  points_m: np.ndarray
-  height_m: np.ndarray
   sigma_m: np.ndarray
-  floor: np.ndarray  # (H, W) bool: the pixels the plane was fitted to.
   centre_m: np.ndarray
   camera_to_world: np.ndarray
   tilt_correction_rad: float
+  near: np.ndarray  # (H, W) bool: depth below MAX_FLOOR_RANGE_M.
+  relative_m: np.ndarray  # (H, W, 3) points from the camera, world axes.
+  plane: np.ndarray  # z = a x + b y + c, relative to the camera.
+  level: np.ndarray  # The rotation taking the plane's normal onto +z.
+
+  @functools.cached_property
+  def points_m(self):
+    return self.relative_m @ self.level.T + self.centre_m
+
+  @functools.cached_property
+  def height_m(self):
+    return self.points_m[..., 2]
+
+  @functools.cached_property
+  def floor(self):
+    relative, plane = self.relative_m, self.plane
+    full_residual = (relative[..., 2] - relative[..., :2] @ plane[:2]
+                     - plane[2])
+    return self.near & (
+        np.abs(full_residual) < FLOOR_TOLERANCE_M + FLOOR_SIGMAS * self.sigma_m)
 
   def project(self, camera, points_m):
     """Pixel (u, v) columns (N, 2) of world points (N, 3) in this frame."""
@@ -132,7 +155,7 @@ def see_floor(depth_m, camera, body_position, body_quaternion,
   relative = (depth[..., None] * _unit_depth_rays(camera)) @ camera_to_world.T
   sigma = depth_sigma_m(depth, depth_noise_m_per_m2)
   # The plane is fitted to every third pixel each way (about 1400 of
-  # them, plenty for three numbers), then the floor is marked in full.
+  # them, plenty for three numbers); `FloorView.floor` marks it in full.
   sample = (slice(1, None, FIT_STRIDE), slice(1, None, FIT_STRIDE))
   rel, sig = relative[sample].reshape(-1, 3), sigma[sample].ravel()
   in_range = depth[sample].ravel() < MAX_FLOOR_RANGE_M
@@ -152,10 +175,6 @@ def see_floor(depth_m, camera, body_position, body_quaternion,
         np.abs(residual) < FLOOR_TOLERANCE_M + FLOOR_SIGMAS * sig)
   if floor.mean() < MIN_FLOOR_FRACTION:
     return None
-  full_residual = (relative[..., 2] - relative[..., :2] @ plane[:2]
-                   - plane[2])
-  floor = (depth < MAX_FLOOR_RANGE_M) & (
-      np.abs(full_residual) < FLOOR_TOLERANCE_M + FLOOR_SIGMAS * sigma)
   normal = np.array([-plane[0], -plane[1], 1.0])
   normal /= np.linalg.norm(normal)
   tilt = float(np.arccos(np.clip(normal[2], -1.0, 1.0)))
@@ -165,11 +184,11 @@ def see_floor(depth_m, camera, body_position, body_quaternion,
   # The camera's height is its distance from the plane (c < 0 below it).
   camera_height_m = -plane[2] * normal[2]
   corrected_centre = np.array([centre[0], centre[1], camera_height_m])
-  points = relative @ level.T + corrected_centre
-  return FloorView(points_m=points, height_m=points[..., 2], sigma_m=sigma,
-                   floor=floor, centre_m=corrected_centre,
+  return FloorView(sigma_m=sigma, centre_m=corrected_centre,
                    camera_to_world=level @ camera_to_world,
-                   tilt_correction_rad=tilt)
+                   tilt_correction_rad=tilt,
+                   near=depth < MAX_FLOOR_RANGE_M,
+                   relative_m=relative, plane=plane, level=level)
 
 
 def _rotation_onto_z(normal):
