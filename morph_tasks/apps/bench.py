@@ -17,10 +17,14 @@ SPEC.md section 8). Pinned to one CPU it measures:
            steps the realistic model: fluid drag, rotor lag), the two
            taking turns in blocks of 50 control steps (so a slow patch of the
            machine hits both alike), and the realistic step's time over the
-           ideal's.
+           ideal's. The constraint rows a step (contacts, limits) of each
+           flight are shown: they set much of mj_step's cost, and the random
+           flights part ways (rotor lag, wind, disturbances), so the ratio
+           holds the flights' physics as well as the conditions' Python.
   missions a full scripted mission with vision under each of --missions
            (`ideal`, `realistic`, and `realistic_cameras_10_5_hz`: realistic
-           with the down camera at 10 Hz and the front camera at 5 Hz):
+           with the down camera at 10 Hz and the front camera at 5 Hz, four
+           times the frames of the presets' 2.5 and 1.25 Hz):
            wall time, real-time factor (simulated s per wall s) and the split
            of wall time between physics, task hooks (the world's
            disturbances among them), observation updates, sensor noise,
