@@ -42,6 +42,10 @@ DROP_MARKER_CENTRE_RGBA = (0.02, 0.02, 0.02, 1.0)
 DISTRACTOR_BARRIER_MARGIN_M = (0.7, 0.5)
 DISTRACTOR_DROP_MARGIN_M = 0.2
 DISTRACTOR_WALL_MARGIN_M = 0.1
+# An obstacle at least this tall is a pillar: it stands higher than anything
+# flies (the flight height, 1.5 m, and the paper's overshoot, with room), so
+# the vehicle goes around it, never over (`morph_tasks.route_checks`).
+PILLAR_MIN_HEIGHT_M = 2.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -437,6 +441,15 @@ class TransportArena(composer.Arena):
   def obstacles(self):
     """The crates on the floor (`pieces.Obstacle`)."""
     return self._obstacles
+
+  @property
+  def pillar_depth_bound_m(self):
+    """What the pilot is told of pillars: None if none may stand on the way,
+    else how deep along x (m) any may be, the most its draw allows."""
+    depths = [2 * value_bounds(o.half_length_m)[1]
+              for o in self._layout.obstacles
+              if value_bounds(o.height_m)[0] >= PILLAR_MIN_HEIGHT_M]
+    return max(depths) if depths else None
 
   @property
   def openings(self):

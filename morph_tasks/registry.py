@@ -18,7 +18,7 @@ from dm_control.utils import containers
 
 from arenas.transport import BarrierLayout, ObstacleLayout
 from arenas.transport import PAPER_LAYOUT, TransportArena, random_layout
-from arenas.transport import PayloadLayout
+from arenas.transport import PILLAR_MIN_HEIGHT_M, PayloadLayout
 from arenas.transport import value_bounds
 from entities import quadcopter
 from entities.payloads import PAYLOAD_SHAPES
@@ -453,6 +453,27 @@ def cluttered_any():
                              distractor_slots=CLUTTER_DISTRACTOR_SLOTS)
 
 
+# A pillar on the way: the look at it, and the flight around it.
+TIME_PER_PILLAR_S = 10.0
+
+
+@add('cluttered')
+def cluttered_tall_any():
+  """`cluttered_any` with a pillar in the way to the pickup, flown around."""
+  u = distributions.Uniform
+  low = cluttered_any().obstacles[1:3] + (ObstacleLayout(
+      x_m=u(5.65, 6.4), y_m=u(1.5, 2.3), half_length_m=u(0.08, 0.15),
+      half_width_m=u(0.1, 0.25), height_m=u(0.1, 0.22)),)
+  pillar = ObstacleLayout(x_m=u(1.12, 1.23), y_m=u(-0.3, 0.3),
+                          half_length_m=u(0.08, 0.12),
+                          half_width_m=u(0.1, 0.2), height_m=u(2.2, 2.6))
+  # Pickup, barrier, zone farther than `random_any`'s: room for the pillar.
+  return dataclasses.replace(
+      random_layout(None), pickup_x_m=u(2.85, 3.1), corridor_x_m=u(3.85, 4.05),
+      drop_x_m=u(5.4, 5.9), obstacles=(pillar,) + low,
+      distractor_slots=CLUTTER_DISTRACTOR_SLOTS)
+
+
 def _relay_layout(first, *more):
   """A world with payloads on pads side by side across the hall (`first`
   and `more` give each one's fields), and a zone wide enough for all."""
@@ -540,9 +561,12 @@ def transport_task(layout, conditions):
               torsional_friction_m=conditions.payload_torsional_friction_m,
               fluid_drag=fluid_drag, name=f'payload{k}' if k else None)
       for k, drawn in enumerate(arena.current.payloads)]
+  pillars = sum(value_bounds(o.height_m)[0]
+                >= PILLAR_MIN_HEIGHT_M for o in layout.obstacles)
   return Transport(arena, vehicle, payloads, conditions=conditions,
                    time_limit_s=TIME_LIMIT_S * len(payloads)
-                   + TIME_PER_MORE_BARRIER_S * len(layout.more_barriers))
+                   + TIME_PER_MORE_BARRIER_S * len(layout.more_barriers)
+                   + TIME_PER_PILLAR_S * pillars)
 
 
 def load(name, seed=None, conditions='ideal', **overrides):

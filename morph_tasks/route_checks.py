@@ -7,7 +7,8 @@ ValueError naming what does not fit, before anything is built.
 
 import numpy as np
 
-from arenas.transport import ARENA_HALF_WIDTH_M, value_bounds
+from arenas.transport import ARENA_HALF_WIDTH_M, PILLAR_MIN_HEIGHT_M
+from arenas.transport import value_bounds
 from morph_tasks.transport import VEHICLE_START_XY_M
 
 # Between one barrier's exit (plus the vehicle's reach, as at the pickup)
@@ -33,6 +34,17 @@ CRATE_BAND_BEFORE_M = 1.5
 CRATE_BAND_AFTER_M = 0.5
 # Under the carried payload's lowest point at flight height, with room.
 CRATE_HEIGHT_MARGIN_M = 0.1
+# A pillar keeps this clear (m): of the start, where the vehicle takes off
+# and looks at it from (the open members' reach, 0.66 m, and the front
+# camera's nearest useful range beyond them); of the pickup, whose survey
+# point lies 0.6 m before it (`survey_back_off_m`) and whose scouting circle
+# and open members must keep off it; and of the drop zone, flown over open.
+PILLAR_START_CLEARANCE_M = 1.0
+PILLAR_PICKUP_CLEARANCE_M = 1.5
+PILLAR_DROP_CLEARANCE_M = 1.2
+# Room to pass beside a pillar, on at least one side, inside the hall: the
+# open members' reach and the avoidance margin (`agents.avoidance`).
+PILLAR_PASSING_ROOM_M = 1.1
 
 
 def _bounds(*values):
@@ -111,11 +123,14 @@ def _box_gap_m(box, x_range, y_range):
 
 
 def check_obstacles(layout, limits):
-  """Raises ValueError unless every draw keeps every crate out of the way.
+  """Raises ValueError unless every draw keeps every crate out of the way
+  and every pillar passable.
 
   A crate stands lower than the carried payload hangs at flight height
-  (the vehicle flies over it) and clear of the start, the pickup, the drop
-  zone and the band before and through the barriers.
+  (the vehicle flies over it); a pillar (at least `PILLAR_MIN_HEIGHT_M`
+  tall) higher than the vehicle flies, with room to pass beside it. Both
+  keep clear of the start, the pickup, the drop zone (a pillar by more) and
+  the band before and through the barriers.
   """
   if not layout.obstacles:
     return
@@ -126,20 +141,27 @@ def check_obstacles(layout, limits):
   places = (
       ('the start',
        ((VEHICLE_START_XY_M[0],) * 2, (VEHICLE_START_XY_M[1],) * 2),
-       CRATE_START_CLEARANCE_M),
+       (CRATE_START_CLEARANCE_M, PILLAR_START_CLEARANCE_M)),
       ('the pickup', _bounds(layout.pickup_x_m, layout.pickup_y_m),
-       CRATE_PICKUP_CLEARANCE_M),
+       (CRATE_PICKUP_CLEARANCE_M, PILLAR_PICKUP_CLEARANCE_M)),
       ('the drop zone', _bounds(layout.drop_x_m, layout.drop_y_m),
-       CRATE_DROP_CLEARANCE_M))
+       (CRATE_DROP_CLEARANCE_M, PILLAR_DROP_CLEARANCE_M)))
   for i, crate in enumerate(layout.obstacles):
     (x_lo, x_hi), (y_lo, y_hi), (_, hl), (_, hw), (height_lo, height_hi) = (
         _bounds(crate.x_m, crate.y_m, crate.half_length_m, crate.half_width_m,
                 crate.height_m))
     box = (x_lo - hl, x_hi + hl, y_lo - hw, y_hi + hw)
-    if not 0.0 < height_lo <= height_hi <= highest_top:
+    pillar = height_lo >= PILLAR_MIN_HEIGHT_M
+    if not (pillar or 0.0 < height_lo <= height_hi <= highest_top):
       raise ValueError(
           f'crate {i}: height from {height_lo:.2f} to {height_hi:.2f} m must '
-          f'be within (0, {highest_top:.3f}] m, under the carried payload')
+          f'be within (0, {highest_top:.3f}] m, under the carried payload, '
+          f'or at least {PILLAR_MIN_HEIGHT_M} m (a pillar)')
+    if pillar and (box[2] - PILLAR_PASSING_ROOM_M < -ARENA_HALF_WIDTH_M
+                   and box[3] + PILLAR_PASSING_ROOM_M > ARENA_HALF_WIDTH_M):
+      raise ValueError(
+          f'pillar {i} (y from {box[2]:.2f} to {box[3]:.2f} m) must leave '
+          f'{PILLAR_PASSING_ROOM_M} m to pass beside it, inside the hall')
     if box[1] > band[0] and box[0] < band[1]:
       raise ValueError(
           f'crate {i} (x from {box[0]:.2f} to {box[1]:.2f} m) must keep out '
@@ -148,10 +170,11 @@ def check_obstacles(layout, limits):
     if box[2] < -ARENA_HALF_WIDTH_M or box[3] > ARENA_HALF_WIDTH_M:
       raise ValueError(f'crate {i} (y from {box[2]:.2f} to {box[3]:.2f} m) '
                        f'must stand inside the hall, +-{ARENA_HALF_WIDTH_M} m')
-    for what, (x_range, y_range), clearance in places:
+    for what, (x_range, y_range), clearances in places:
+      clearance = clearances[pillar]
       if _box_gap_m(box, x_range, y_range) < clearance:
-        raise ValueError(f'crate {i} must stand at least {clearance} m '
-                         f'from {what}')
+        raise ValueError(f'{("crate", "pillar")[pillar]} {i} must stand at '
+                         f'least {clearance} m from {what}')
 
 
 def _last_exit_hi_m(layout):

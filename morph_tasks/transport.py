@@ -189,6 +189,12 @@ class Transport(composer.Task):
       entrances = np.array(arena.nominal_barrier_entrances_x_m)
       self._task_observables['barrier_brief'] = observable.Generic(
           lambda physics: entrances.copy())
+    if arena.pillar_depth_bound_m is not None:
+      # Where pillars may stand on the way, the pilot is told so, and how
+      # deep they may be along it; where they stand, the front camera finds.
+      pillar_brief = np.array([arena.pillar_depth_bound_m])
+      self._task_observables['pillar_brief'] = observable.Generic(
+          lambda physics: pillar_brief.copy())
     for obs in self._task_observables.values():
       obs.enabled = True
     self._new_progress()
@@ -417,6 +423,10 @@ class Transport(composer.Task):
                                               self._mover_geom_ids)
     self._hull_floor_pairs = judging.pair_set(self._hull_geom_ids,
                                               [self._floor_geom_id])
+    # The vehicle touching an obstacle (a crate, a pillar) fails the mission.
+    self._obstacle_vehicle_pairs = judging.pair_set(
+        [model.name2id(g.full_identifier, 'geom')
+         for g in self._arena.obstacle_geoms], self._vehicle_geom_ids)
     self._wall_clearance = barriers.WallClearance(
         physics, self._wall_geom_ids, self._mover_geom_ids)
     # Nothing farther than its reach from the barriers can touch them: x
@@ -485,6 +495,9 @@ class Transport(composer.Task):
       return
     if not self._hull_floor_pairs.isdisjoint(contact_pairs):
       progress.crashed, progress.failure_reason = True, 'crash_floor'
+      return
+    if not self._obstacle_vehicle_pairs.isdisjoint(contact_pairs):
+      progress.failure_reason = 'obstacle_contact'
       return
     if self._passages.outside(data.xpos[self._vehicle_body_id]):
       progress.failure_reason = 'bypassed_passage'
