@@ -22,6 +22,7 @@ import dataclasses
 
 import numpy as np
 
+from agents import avoidance as avoidance_lib
 from agents import beliefs as beliefs_lib
 from agents import grasp as grasp_lib
 from agents import handling
@@ -47,16 +48,21 @@ class MissionBrief:
   # Where each barrier stands (nominal entrance x), where there are several.
   barrier_entrances_x_m: tuple = ()
   time_limit_s: float = np.inf
+  # Where pillars may stand on the way: how deep one may be (m); None: none.
+  pillar_depth_m: float = None
 
   @classmethod
   def from_observation(cls, values, drop_error_m=0.0, barriers=(),
-                       time_limit_s=np.inf):
-    """From the 'mission_brief' [x_o, y_o, x_g, y_g] and 'barrier_brief'."""
+                       time_limit_s=np.inf, pillars=None):
+    """From the 'mission_brief' [x_o, y_o, x_g, y_g], 'barrier_brief' and
+    'pillar_brief' [depth]."""
     x_o, y_o, x_g, y_g = (float(v) for v in np.ravel(values))
     return cls(pickup_xy_m=(x_o, y_o), drop_xy_m=(x_g, y_g),
                drop_error_m=float(drop_error_m), barrier_entrances_x_m=tuple(
                    float(x) for x in np.ravel(barriers)),
-               time_limit_s=float(time_limit_s))
+               time_limit_s=float(time_limit_s),
+               pillar_depth_m=None if pillars is None else float(
+                   np.ravel(pillars)[0]))
 
 
 PHASES = ('takeoff', 'approach', 'scouting', 'alignment', 'descent', 'grasp',
@@ -85,6 +91,7 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement,
     self._calibration = calibration
     self._p = parameters
     self.grasp = grasp_lib.GraspController(calibration, grasp_parameters)
+    self.avoidance = avoidance_lib.Avoidance()
     self.reset()
 
   def reset(self):
@@ -150,6 +157,10 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement,
         self.phase == 'release' and (self._looking_for_marker
                                      or self.wants_placement_frames()))
 
+  def wants_obstacle_frames(self):
+    """Whether the front camera's depth is wanted for pillars on the way."""
+    return self.phase == 'takeoff' and self.avoidance.looking
+
   def wants_front_camera(self):
     return not self._through and self.phase in (
         'approach', 'scouting', 'alignment', 'transport')
@@ -167,6 +178,7 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement,
     self._brief = brief
     self._reset_search(brief.pickup_xy_m)
     self.route = route_lib.Route(brief.barrier_entrances_x_m)
+    self.avoidance.reset(brief.pillar_depth_m)
     home = np.asarray(home_position, float)
     start = trajectory.rest(home)
     goal = np.array([home[0], home[1], self._p.flight_height_m])
@@ -188,14 +200,16 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement,
 
   def _step_takeoff(self, time_s, tip_forces_n):
     del tip_forces_n
-    if self._finished(time_s):
+    # Where pillars may stand, the front camera looks ahead first.
+    if self._finished(time_s) and not self.avoidance.still_looking(time_s):
       # First to a point short of the pickup, from where the front camera
       # can measure the barrier before the open members go near it.
       pickup = np.asarray(self._brief.pickup_xy_m, float)
       survey = np.array([pickup[0] - self._p.survey_back_off_m, pickup[1],
                          self._p.flight_height_m])
       self._enter('approach', time_s,
-                  self._move(self._end_state(), survey, time_s))
+                  self.avoidance.leg(self._end_state(), survey, time_s,
+                                     self._move))
 
   def _step_approach(self, time_s, tip_forces_n):
     del tip_forces_n

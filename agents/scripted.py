@@ -199,6 +199,7 @@ class ScriptedAgent:
                            obs['mission_brief'],
                            self._data_sheet.drop_zone_brief_error_m,
                            barriers=obs.get('barrier_brief', ()),
+                           pillars=obs.get('pillar_brief'),
                            time_limit_s=self._time_limit_s))
 
   def _free_of_contact(self, tip_forces):
@@ -283,7 +284,13 @@ class ScriptedAgent:
               image, depth, camera, position, quaternion,
               self.planner.payload_search_xy_m,
               image_noise_levels=sheet.camera_noise_sigma_levels, **noise)
-    if self.planner.wants_front_camera():
+    if self.planner.wants_obstacle_frames():
+      image = obs[_OBS + 'front_camera']
+      if self._is_new_frame(image, '_last_front_frame'):
+        self.planner.avoidance.observe(
+            obs[_OBS + 'front_camera_depth'], self._calibration.front_camera,
+            position, quaternion, sheet.depth_noise_m_per_m2)
+    elif self.planner.wants_front_camera():
       image = obs[_OBS + 'front_camera']
       if self._is_new_frame(image, '_last_front_frame'):
         passage = perception_passage.detect_passage(
