@@ -8,7 +8,7 @@ the floor it shows (`perception.see_floor`), and what stands higher than
 anything under the hall's floor clutter (crates, distractors, payloads) and
 lies where the leg would bring the open members is in the way. The leg then
 goes around it: to the nearer free side before it, past it at that side (the
-pillar's back as far as seen, or as deep as the brief allows), and on.
+pillar's back as deep behind its front as the brief allows), and on.
 
 Every waypoint and every straight piece between them keeps `clearance_m`
 (the open members' reach and a margin) from every point seen in the way.
@@ -127,7 +127,10 @@ class Avoidance:
     """Waypoints (x, y) between a and b that keep clear of the points."""
     if not self._points_xy_m:
       return []
-    points = np.concatenate(self._points_xy_m)
+    seen = np.concatenate(self._points_xy_m)
+    # Behind what is seen may stand as much again as the brief's depth,
+    # along x: the hidden back of a pillar whose front face is seen.
+    points = np.concatenate([seen, seen + (self._pillar_depth_m, 0.0)])
     c = self._p.clearance_m
     length = float(np.linalg.norm(b_xy - a_xy))
     if points.size == 0 or length == 0.0:
@@ -152,10 +155,8 @@ class Avoidance:
         d_lo, d_hi = min(d_lo, group[0]), max(d_hi, group[-1])
     side = min((d_hi + c, d_lo - c), key=abs)
     obstacle = near & (d >= d_lo) & (d <= d_hi)
-    front = float(s[obstacle].min())
-    back = max(float(s[obstacle].max()), front + self._pillar_depth_m)
-    before = max(0.0, front - c)
-    after = min(length, back + c)
+    before = max(0.0, float(s[obstacle].min()) - c)
+    after = min(length, float(s[obstacle].max()) + c)
     return [a_xy + before * along + side * across,
             a_xy + after * along + side * across]
 
