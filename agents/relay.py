@@ -187,6 +187,9 @@ class ReturnFlight:
   def wants_front_camera(self):
     return False
 
+  def wants_obstacle_frames(self):
+    return False
+
   def observe_load(self, carried_mass_kg):
     del carried_mass_kg
 
