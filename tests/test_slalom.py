@@ -18,7 +18,7 @@ from morph_tasks import registry
 from morph_tasks import route_checks
 
 FAMILIES = ('slalom_box', 'slalom_any', 'slalom3_any', 'cluttered_box',
-            'cluttered_any')
+            'cluttered_any', 'cluttered_tall_any')
 
 
 def _world(name, seed):
