@@ -62,7 +62,7 @@ class Avoidance:
     self._active = False  # Settled, and frames still wanted.
     self._frames = 0
     self._points_xy_m = []
-    self.detour_xy_m = ()  # The waypoints of the last leg planned.
+    self.detours = []  # The waypoints (x, y) of each leg flown around.
 
   @property
   def expected(self):
@@ -106,6 +106,23 @@ class Avoidance:
             & (reach > self._p.min_range_m) & (reach < self._p.max_range_m))
     self._points_xy_m.append(points[tall, :2])
 
+  def near_seen(self, xy_m, radius_m):
+    """Whether a circle of `radius_m` about `xy_m` would bring the open
+    members nearer than `clearance_m` to anything seen in the way."""
+    points = self._all_points()
+    if not points.size:
+      return False
+    gaps = np.linalg.norm(points - np.asarray(xy_m, float), axis=1)
+    return bool(gaps.min() < radius_m + self._p.clearance_m)
+
+  def _all_points(self):
+    """Every point seen, and behind each as much again as the brief's
+    depth along x: the hidden back of a pillar whose front face is seen."""
+    if not self._points_xy_m:
+      return np.zeros((0, 2))
+    seen = np.concatenate(self._points_xy_m)
+    return np.concatenate([seen, seen + (self._pillar_depth_m, 0.0)])
+
   def leg(self, start, goal, time_s, move):
     """The flight from `start` (a reference state) to `goal` (a position),
     around what was seen in the way: one `move` or several in a row.
@@ -114,7 +131,9 @@ class Avoidance:
     """
     height = float(goal[2])
     waypoints = self._detour(start.position[:2], np.asarray(goal, float)[:2])
-    self.detour_xy_m = tuple(tuple(float(v) for v in w) for w in waypoints)
+    if waypoints:
+      self.detours.append(tuple(tuple(float(v) for v in w)
+                                for w in waypoints))
     pieces, state, t = [], start, time_s
     for xy in waypoints:
       piece = move(state, np.array([xy[0], xy[1], height]), t)
@@ -125,12 +144,7 @@ class Avoidance:
 
   def _detour(self, a_xy, b_xy):
     """Waypoints (x, y) between a and b that keep clear of the points."""
-    if not self._points_xy_m:
-      return []
-    seen = np.concatenate(self._points_xy_m)
-    # Behind what is seen may stand as much again as the brief's depth,
-    # along x: the hidden back of a pillar whose front face is seen.
-    points = np.concatenate([seen, seen + (self._pillar_depth_m, 0.0)])
+    points = self._all_points()
     c = self._p.clearance_m
     length = float(np.linalg.norm(b_xy - a_xy))
     if points.size == 0 or length == 0.0:
@@ -138,7 +152,9 @@ class Avoidance:
     along = (b_xy - a_xy) / length
     across = np.array([-along[1], along[0]])
     s, d = (points - a_xy) @ along, (points - a_xy) @ across
-    blocking = (np.abs(d) < c) & (s > -c) & (s < length + c)
+    # Ahead of the start, up to the goal: what lies behind the start or
+    # beyond the goal, no way around can help with.
+    blocking = (np.abs(d) < c) & (s > 0.0) & (s < length)
     if not blocking.any():
       return []
     # What stands beside the blocking points, as far along as they reach,

@@ -208,8 +208,7 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement,
       survey = np.array([pickup[0] - self._p.survey_back_off_m, pickup[1],
                          self._p.flight_height_m])
       self._enter('approach', time_s,
-                  self.avoidance.leg(self._end_state(), survey, time_s,
-                                     self._move))
+                  self._move(self._end_state(), survey, time_s))
 
   def _step_approach(self, time_s, tip_forces_n):
     del tip_forces_n
@@ -263,7 +262,13 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement,
     payload was last seen, or downwind; where the search cannot move, the
     same circle is flown again, as often as `max_surveys` allows.
     """
-    if reason == 'payload_not_found' and self._search_further(time_s):
+    centre = self.search_centre_xy_m
+    if reason == 'payload_not_found' and self._search_further(time_s) and (
+        self.avoidance.near_seen(self.search_centre_xy_m,
+                                 self._p.scouting_radius_m)):
+      # Not onto a pillar seen on the way: the same circle again instead.
+      self.search_centre_xy_m = centre
+    if not np.array_equal(centre, self.search_centre_xy_m):
       self._scouting_radius_m = self._safe_scouting_radius(time_s)
     else:
       self._surveys += 1
@@ -502,6 +507,13 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement,
     return self._segment.goal
 
   def _move(self, start, goal, time_s, yaw_rad=None, carrying=False):
+    """A move to rest at `goal`: straight, or around a pillar seen in the
+    way (`avoidance`)."""
+    return self.avoidance.leg(
+        start, goal, time_s,
+        lambda a, b, t: self._straight(a, b, t, yaw_rad, carrying))
+
+  def _straight(self, start, goal, time_s, yaw_rad=None, carrying=False):
     distance = float(np.linalg.norm(np.asarray(goal) - start.position))
     speed = self._p.carry_speed_m_s if carrying else self._p.max_speed_m_s
     accel = self._p.carry_accel_m_s2 if carrying else self._p.max_accel_m_s2

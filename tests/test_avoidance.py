@@ -100,7 +100,7 @@ def test_nothing_in_the_way_leaves_the_leg_straight():
   avoidance._points_xy_m = [np.array([[1.0, 2.5], [2.0, -2.0]])]  # pylint: disable=protected-access
   leg = avoidance.leg(trajectory.rest((0.0, 0.0, 1.5)),
                       np.array([2.4, 0.0, 1.5]), 0.0, _move)
-  assert isinstance(leg, trajectory.Quintic) and not avoidance.detour_xy_m
+  assert isinstance(leg, trajectory.Quintic) and not avoidance.detours
 
 
 def _fly(look):
@@ -115,7 +115,9 @@ def _fly(look):
 def test_the_pillar_is_seen_and_flown_around():
   agent, m = _fly(look=True)
   assert m['success'], m['failure_reason']
-  assert len(agent.planner.avoidance.detour_xy_m) == 2
+  # Once, on the way from the start to the pickup: two waypoints aside.
+  detours = agent.planner.avoidance.detours
+  assert len(detours) == 1 and len(detours[0]) == 2
 
 
 def test_a_vehicle_that_does_not_look_touches_the_pillar_and_fails():
