@@ -210,11 +210,31 @@ class BarrierLayout(_PieceLayout):
 
   `offset_y_m` is how far its opening's centre lies from the previous
   opening's, sideways (the side is the layout's `slalom_side`, alternating).
+  `bottom_m` and `top_m` bound the opening: a slit by default (floor to
+  ceiling), a window with a sill (`bottom_m` above 0), a doorway with a
+  lintel only (`top_m` below the barrier's height); see `opening_kind`.
   """
   entrance_x_m: object
   length_m: object
   offset_y_m: object
   width_m: object
+  # Last: fixed numbers draw nothing, so a slalom of slits draws as before.
+  bottom_m: object = 0.0
+  top_m: object = BARRIER_HEIGHT_M
+
+  @property
+  def kind(self):
+    """'window', 'doorway' or 'slit', whatever the draw (`opening_kind`)."""
+    return opening_kind(self.bottom_m, self.top_m)
+
+
+def opening_kind(bottom_m, top_m):
+  """The kind of an opening whose bottom and top are these (numbers or
+  distributions): a window if any draw has a sill, else a doorway if any
+  has a lintel, else a slit."""
+  if value_bounds(bottom_m)[1] > 0.0:
+    return 'window'
+  return 'doorway' if value_bounds(top_m)[0] < BARRIER_HEIGHT_M else 'slit'
 
 
 @dataclasses.dataclass(frozen=True)
@@ -290,9 +310,9 @@ class TransportArena(composer.Arena):
   """A closed hall cut by a barrier with one opening through it, or more.
 
   The opening is a slit (floor to ceiling) or, if the layout gives its
-  heights, a window. A slalom's further barriers (`more_barriers`) are
-  slits, each offset sideways from the one before; crates (`obstacles`)
-  stand on the floor.
+  heights, a window. A slalom's further barriers (`more_barriers`) have a
+  slit, a window or a doorway each, offset sideways from the one before;
+  crates and pillars (`obstacles`) stand on the floor.
 
   Assembled from pieces (`arenas.pieces`): a floor, the room's walls and
   ceiling, the drop zone, the barrier and a pickup pad per payload. What a
@@ -375,12 +395,12 @@ class TransportArena(composer.Arena):
     self._pickup_pad = pieces.PickupPad()
     for piece in (self._barrier, self._pickup_pad):
       self.attach(piece)
-    # A slalom's further barriers (slits) and the crates, only where the
-    # layout has them: a one-barrier world's model is as it was.
+    # A slalom's further barriers and the crates, only where the layout
+    # has them: a one-barrier world's model is as it was.
     self._more_barriers = tuple(
-        pieces.Barrier(kinds=('slit',), half_width_m=ARENA_HALF_WIDTH_M,
+        pieces.Barrier(kinds=(more.kind,), half_width_m=ARENA_HALF_WIDTH_M,
                        height_m=BARRIER_HEIGHT_M, name=f'corridor_{i + 2}')
-        for i in range(len(layout.more_barriers)))
+        for i, more in enumerate(layout.more_barriers))
     self._obstacles = tuple(pieces.Obstacle(name=f'obstacle_{i}')
                             for i in range(len(layout.obstacles)))
     for piece in self._more_barriers + self._obstacles:
@@ -408,7 +428,8 @@ class TransportArena(composer.Arena):
                                        drawn.more_barriers,
                                        opening_centres_y_m(drawn)[1:]):
       barrier.set_geometry(more.entrance_x_m, more.length_m,
-                           ((centre_y, more.width_m, 0.0, BARRIER_HEIGHT_M),))
+                           ((centre_y, more.width_m, more.bottom_m,
+                             more.top_m),))
     for obstacle, crate in zip(self._obstacles, drawn.obstacles):
       obstacle.set_geometry((crate.x_m, crate.y_m),
                             (crate.half_length_m, crate.half_width_m,

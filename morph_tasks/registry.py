@@ -16,6 +16,7 @@ from dm_control import composer
 from dm_control.composer.variation import distributions
 from dm_control.utils import containers
 
+from arenas.pieces import BARRIER_HEIGHT_M
 from arenas.transport import BarrierLayout, ObstacleLayout
 from arenas.transport import PAPER_LAYOUT, TransportArena, random_layout
 from arenas.transport import PILLAR_MIN_HEIGHT_M, PayloadLayout
@@ -246,11 +247,11 @@ def _check_consistent(layout):
   """Cross-checks: pickup before the barrier, drop zone after it, and a
   window (if any) that every draw lets the carrying vehicle through; then
   the slalom's barriers and the crates (`route_checks`)."""
-  _check_window(layout)
+  route_checks.check_window(layout, LIMITS)
   route_checks.check_barriers(layout, LIMITS,
                               payload_extent_bound_m(layout))
   route_checks.check_obstacles(layout, LIMITS)
-  _check_pads(layout)
+  route_checks.check_pads(layout, LIMITS, payload_extent_bound_m(layout))
   pickup_hi = max(value_bounds(p.pickup_x_m)[1] for p in layout.payloads)
   entrance_lo, entrance_hi = value_bounds(layout.corridor_x_m)
   exit_hi = entrance_hi + value_bounds(layout.corridor_length_m)[1]
@@ -267,42 +268,8 @@ def _check_consistent(layout):
         f'{gap:.3f} m after the corridor exit (x up to {exit_hi:.2f} m)')
 
 
-def _check_pads(layout):
-  """Every two pickup pads, wherever drawn, far enough apart."""
-  separation = LIMITS.min_pad_separation_m(payload_extent_bound_m(layout))
-  payloads = layout.payloads
-  for i, a in enumerate(payloads):
-    for j in range(i + 1, len(payloads)):
-      b = payloads[j]
-      gaps = [max(0.0, low_b - high_a, low_a - high_b)
-              for (low_a, high_a), (low_b, high_b) in (
-                  (value_bounds(a.pickup_x_m), value_bounds(b.pickup_x_m)),
-                  (value_bounds(a.pickup_y_m), value_bounds(b.pickup_y_m)))]
-      if np.hypot(*gaps) < separation:
-        raise ValueError(
-            f'pickup pads {i} and {j} may lie {np.hypot(*gaps):.2f} m apart;'
-            f' they must be at least {separation:.3f} m apart')
-
-
 _TASKS = containers.TaggedTasks()
 add = _TASKS.add
-
-
-def _check_window(layout):
-  if layout.window_bottom_m is None and layout.window_top_m is None:
-    return
-  if layout.window_bottom_m is None or layout.window_top_m is None:
-    raise ValueError('a window needs both window_bottom_m and window_top_m')
-  bottom_hi = value_bounds(layout.window_bottom_m)[1]
-  top_lo = value_bounds(layout.window_top_m)[0]
-  highest_bottom, lowest_top = LIMITS.window_bounds_m(
-      value_bounds(layout.payload_size_m)[1])
-  if bottom_hi > highest_bottom or top_lo < lowest_top:
-    raise ValueError(
-        f'the window (bottom up to {bottom_hi:.2f} m, top from {top_lo:.2f} '
-        f'm) cannot always be passed at the flight height of '
-        f'{FLIGHT_HEIGHT_M} m with this payload: its bottom must be at most '
-        f'{highest_bottom:.3f} m and its top at least {lowest_top:.3f} m')
 
 
 def _paper_layout(shape):
@@ -387,17 +354,22 @@ def slalom_box():
       side=-1.0, drop_x_m=6.9, hall_end_x_m=9.0)
 
 
-def _slalom_any(entrances_x_m, drop_x_m, hall_end_x_m):
-  """Any payload through slits at drawn entrances after the first, each
-  offset from the one before, the first to a drawn side (procedural)."""
+def _slalom_any(entrances_x_m, drop_x_m, hall_end_x_m, heights=()):
+  """Any payload through openings at drawn entrances after the first, each
+  offset from the one before, the first to a drawn side (procedural).
+
+  `heights`: (bottom_m, top_m) of each further opening; slits without.
+  """
   u = distributions.Uniform
   first = dataclasses.replace(random_layout(None), corridor_x_m=u(3.0, 3.2),
                               corridor_length_m=u(0.3, 0.5),
                               corridor_centre_y_m=u(-0.3, 0.3))
+  heights = heights or ((0.0, BARRIER_HEIGHT_M),) * len(entrances_x_m)
   return _slalom_layout(
       first, [BarrierLayout(entrance_x_m=u(*x), length_m=u(0.3, 0.5),
-                            offset_y_m=u(0.5, 0.9), width_m=u(0.62, 0.9))
-              for x in entrances_x_m],
+                            offset_y_m=u(0.5, 0.9), width_m=u(0.62, 0.9),
+                            bottom_m=bottom, top_m=top)
+              for x, (bottom, top) in zip(entrances_x_m, heights)],
       side=u(-1.0, 1.0), drop_x_m=u(*drop_x_m), hall_end_x_m=hall_end_x_m)
 
 
@@ -412,6 +384,21 @@ def slalom3_any():
   """Any payload through three slits, offset to alternating sides."""
   return _slalom_any([(5.75, 5.95), (8.5, 8.7)], (9.7, 9.95),
                      hall_end_x_m=11.0)
+
+
+@add('slalom', 'window')
+def slalom_window_any():
+  """`slalom_any` whose second opening is a window of drawn heights."""
+  u = distributions.Uniform
+  return _slalom_any([(5.75, 5.95)], (6.95, 7.2), hall_end_x_m=9.0,
+                     heights=[(u(0.1, 0.3), u(1.8, 2.3))])
+
+
+@add('slalom')
+def slalom_doorway_any():
+  """`slalom_any` whose second opening is a doorway (a drawn lintel)."""
+  return _slalom_any([(5.75, 5.95)], (6.95, 7.2), hall_end_x_m=9.0,
+                     heights=[(0.0, distributions.Uniform(1.8, 2.3))])
 
 
 @add('cluttered')

@@ -1,4 +1,5 @@
-"""Feasibility of a slalom's barriers and of the crates on the floor.
+"""Feasibility of the openings' heights, a slalom's barriers, the crates
+and pillars on the floor, and the pickup pads.
 
 A layout is checked over the whole range of its draws (each field's bounds),
 so every world it can draw is feasible; one that cannot be made so raises a
@@ -7,6 +8,7 @@ ValueError naming what does not fit, before anything is built.
 
 import numpy as np
 
+from arenas.pieces import BARRIER_HEIGHT_M
 from arenas.transport import ARENA_HALF_WIDTH_M, PILLAR_MIN_HEIGHT_M
 from arenas.transport import value_bounds
 from morph_tasks.transport import VEHICLE_START_XY_M
@@ -49,6 +51,55 @@ PILLAR_PASSING_ROOM_M = 1.1
 
 def _bounds(*values):
   return tuple(value_bounds(v) for v in values)
+
+
+def check_window(layout, limits):
+  """Raises ValueError unless every draw of every window and doorway lets
+  the carrying vehicle through at flight height (`limits.window_bounds_m`):
+  the first barrier's window, and each further barrier's opening."""
+  if (layout.window_bottom_m is None) != (layout.window_top_m is None):
+    raise ValueError('a window needs both window_bottom_m and window_top_m')
+  highest_bottom, lowest_top = limits.window_bounds_m(
+      value_bounds(layout.payload_size_m)[1])
+  openings = [] if layout.window_bottom_m is None else [
+      ('the window', layout.window_bottom_m, layout.window_top_m)]
+  openings += [(f'barrier {k}\'s {more.kind}', more.bottom_m, more.top_m)
+               for k, more in enumerate(layout.more_barriers, start=2)
+               if more.kind != 'slit']
+  for what, bottom, top in openings:
+    (bottom_lo, bottom_hi), (top_lo, top_hi) = _bounds(bottom, top)
+    # A sill or a lintel of no height cannot be built: a further barrier's
+    # window has both in every draw, a doorway its lintel.
+    if what != 'the window' and (top_hi >= BARRIER_HEIGHT_M or (
+        'window' in what and bottom_lo <= 0.0)):
+      raise ValueError(
+          f'{what}: its top (up to {top_hi:.2f} m) must stay below the '
+          f'barrier\'s {BARRIER_HEIGHT_M} m, and a window\'s bottom (from '
+          f'{bottom_lo:.2f} m) above the floor, in every draw')
+    if bottom_hi > highest_bottom or top_lo < lowest_top:
+      raise ValueError(
+          f'{what} (bottom up to {bottom_hi:.2f} m, top from {top_lo:.2f} '
+          'm) cannot always be passed at the flight height with this '
+          f'payload: its bottom must be at most {highest_bottom:.3f} m and '
+          f'its top at least {lowest_top:.3f} m')
+
+
+def check_pads(layout, limits, payload_extent_m):
+  """Raises ValueError unless every two pickup pads, wherever drawn, lie
+  far enough apart (`limits.min_pad_separation_m`)."""
+  separation = limits.min_pad_separation_m(payload_extent_m)
+  payloads = layout.payloads
+  for i, a in enumerate(payloads):
+    for j in range(i + 1, len(payloads)):
+      b = payloads[j]
+      gaps = [max(0.0, low_b - high_a, low_a - high_b)
+              for (low_a, high_a), (low_b, high_b) in (
+                  _bounds(a.pickup_x_m, b.pickup_x_m),
+                  _bounds(a.pickup_y_m, b.pickup_y_m))]
+      if np.hypot(*gaps) < separation:
+        raise ValueError(
+            f'pickup pads {i} and {j} may lie {np.hypot(*gaps):.2f} m apart;'
+            f' they must be at least {separation:.3f} m apart')
 
 
 def check_barriers(layout, limits, payload_extent_m):
