@@ -33,7 +33,7 @@ class AvoidanceParameters:
   # open members (their reach is 0.66 m); farther than this, too far ahead
   # to matter for the leg (and noisier).
   min_range_m: float = 0.75
-  max_range_m: float = 3.5
+  max_range_m: float = 3.0
   # The open members' reach (0.66 m) and a margin for tracking and the
   # pose estimate's error.
   clearance_m: float = 0.86
@@ -44,6 +44,10 @@ class AvoidanceParameters:
   max_look_s: float = 2.0
   # Every other pixel each way: a pillar at 1-2 m still gives hundreds.
   stride_px: int = 2
+  # A point is solid with this many others within this distance, over the
+  # look's frames: a pillar's face gives dozens, depth noise a lone pixel.
+  min_neighbours: int = 8
+  neighbour_radius_m: float = 0.1
 
 
 class Avoidance:
@@ -62,6 +66,7 @@ class Avoidance:
     self._active = False  # Settled, and frames still wanted.
     self._frames = 0
     self._points_xy_m = []
+    self._solid_xy_m = None  # Of the points, once the look is done.
     self.detours = []  # The waypoints (x, y) of each leg flown around.
 
   @property
@@ -105,6 +110,7 @@ class Avoidance:
                                        self._p.height_sigmas * sigma))
             & (reach > self._p.min_range_m) & (reach < self._p.max_range_m))
     self._points_xy_m.append(points[tall, :2])
+    self._solid_xy_m = None
 
   def near_seen(self, xy_m, radius_m):
     """Whether a circle of `radius_m` about `xy_m` would bring the open
@@ -116,12 +122,17 @@ class Avoidance:
     return bool(gaps.min() < radius_m + self._p.clearance_m)
 
   def _all_points(self):
-    """Every point seen, and behind each as much again as the brief's
+    """Every solid point seen, and behind each as much again as the brief's
     depth along x: the hidden back of a pillar whose front face is seen."""
-    if not self._points_xy_m:
-      return np.zeros((0, 2))
-    seen = np.concatenate(self._points_xy_m)
-    return np.concatenate([seen, seen + (self._pillar_depth_m, 0.0)])
+    if self._solid_xy_m is None:
+      seen = (np.concatenate(self._points_xy_m) if self._points_xy_m
+              else np.zeros((0, 2)))
+      gaps = np.linalg.norm(seen[:, None] - seen[None], axis=-1)
+      neighbours = np.sum(gaps < self._p.neighbour_radius_m, axis=1) - 1
+      seen = seen[neighbours >= self._p.min_neighbours]
+      self._solid_xy_m = np.concatenate(
+          [seen, seen + (self._pillar_depth_m or 0.0, 0.0)])
+    return self._solid_xy_m
 
   def leg(self, start, goal, time_s, move):
     """The flight from `start` (a reference state) to `goal` (a position),

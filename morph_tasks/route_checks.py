@@ -61,6 +61,13 @@ def check_window(layout, limits):
     raise ValueError('a window needs both window_bottom_m and window_top_m')
   highest_bottom, lowest_top = limits.window_bounds_m(
       value_bounds(layout.payload_size_m)[1])
+  for k, more in enumerate(layout.more_barriers, start=2):
+    (bottom_lo, _), (_, top_hi) = _bounds(more.bottom_m, more.top_m)
+    if bottom_lo < 0.0 or top_hi > BARRIER_HEIGHT_M:
+      raise ValueError(
+          f'barrier {k}: its opening from {bottom_lo:.2f} m up to '
+          f'{top_hi:.2f} m must stay within the barrier, 0 to '
+          f'{BARRIER_HEIGHT_M} m')
   openings = [] if layout.window_bottom_m is None else [
       ('the window', layout.window_bottom_m, layout.window_top_m)]
   openings += [(f'barrier {k}\'s {more.kind}', more.bottom_m, more.top_m)

@@ -75,29 +75,34 @@ def test_the_leg_keeps_clear_of_every_point_seen_in_the_way():
   avoidance.reset(pillar_depth_m=0.3)
   # A pillar's front face and one side, as a camera over the start sees
   # them, and a wall far to the side.
-  face = np.stack([np.full(20, 1.1), np.linspace(-0.35, 0.05, 20)], -1)
-  side = np.stack([np.linspace(1.1, 1.2, 5), np.full(5, 0.05)], -1)
-  wall = np.stack([np.linspace(0.5, 3.0, 30), np.full(30, -3.0)], -1)
-  avoidance._points_xy_m = [face, side, wall]  # pylint: disable=protected-access
+  face = np.stack([np.full(60, 1.1), np.linspace(-0.35, 0.05, 60)], -1)
+  side = np.stack([np.linspace(1.1, 1.2, 15), np.full(15, 0.05)], -1)
+  wall = np.stack([np.linspace(0.5, 3.0, 300), np.full(300, -3.0)], -1)
+  # And a lone pixel of depth noise, which is no obstacle.
+  noise = np.array([[1.8, -0.1]])
+  avoidance._points_xy_m = [face, side, wall, noise]  # pylint: disable=protected-access
   start = trajectory.rest((0.0, 0.0, 1.5))
   leg = avoidance.leg(start, np.array([2.4, -0.1, 1.5]), 0.0, _move)
   samples = np.array([leg.sample(t).position[:2]
                       for t in np.linspace(0.0, leg.end_time_s, 400)])
   seen = np.concatenate([face, side])
   # The back is unseen: the brief's depth stands for it.
-  hidden = np.stack([np.full(20, 1.4), np.linspace(-0.35, 0.05, 20)], -1)
+  hidden = np.stack([np.full(60, 1.4), np.linspace(-0.35, 0.05, 60)], -1)
   for points in (seen, hidden):
     gaps = np.linalg.norm(samples[:, None] - points[None], axis=-1)
     assert gaps.min() >= avoidance_lib.AvoidanceParameters().clearance_m - 1e-6
-  # Around the nearer side (+y here), and on to the goal.
-  assert samples[:, 1].max() > 0.8
+  # Around the nearer side (+y here), no farther than the pillar asks (not
+  # around the noise), and on to the goal.
+  assert 0.8 < samples[:, 1].max() < 1.0
   np.testing.assert_allclose(leg.goal.position, [2.4, -0.1, 1.5])
 
 
-def test_nothing_in_the_way_leaves_the_leg_straight():
+def test_nothing_solid_in_the_way_leaves_the_leg_straight():
   avoidance = avoidance_lib.Avoidance()
   avoidance.reset(pillar_depth_m=0.3)
-  avoidance._points_xy_m = [np.array([[1.0, 2.5], [2.0, -2.0]])]  # pylint: disable=protected-access
+  beside = np.stack([np.full(40, 1.0), np.linspace(2.0, 2.4, 40)], -1)
+  lone = np.array([[1.2, 0.0], [1.9, 0.05]])  # Noise on the line itself.
+  avoidance._points_xy_m = [beside, lone]  # pylint: disable=protected-access
   leg = avoidance.leg(trajectory.rest((0.0, 0.0, 1.5)),
                       np.array([2.4, 0.0, 1.5]), 0.0, _move)
   assert isinstance(leg, trajectory.Quintic) and not avoidance.detours

@@ -13,12 +13,14 @@ import pytest
 import morph_tasks
 from agents import ScriptedAgent
 from agents import route as route_lib
+from arenas.pieces import BARRIER_HEIGHT_M
 from arenas.transport import BarrierLayout, ObstacleLayout
 from morph_tasks import registry
 from morph_tasks import route_checks
 
-FAMILIES = ('slalom_box', 'slalom_any', 'slalom3_any', 'cluttered_box',
-            'cluttered_any', 'cluttered_tall_any')
+FAMILIES = ('slalom_box', 'slalom_any', 'slalom3_any', 'slalom_window_any',
+            'slalom_doorway_any', 'cluttered_box', 'cluttered_any',
+            'cluttered_tall_any')
 
 
 def _world(name, seed):
@@ -74,6 +76,21 @@ def test_crates_stand_clear_of_the_route_and_below_the_payload():
   assert layout.distractor_slots == registry.CLUTTER_DISTRACTOR_SLOTS
 
 
+@pytest.mark.parametrize('name, kind', [('slalom_window_any', 'window'),
+                                         ('slalom_doorway_any', 'doorway')])
+def test_the_second_opening_is_a_window_or_doorway_the_vehicle_fits(
+    name, kind):
+  highest_bottom, lowest_top = registry.LIMITS.window_bounds_m(0.24)
+  env = morph_tasks.load(name, seed=2)
+  for _ in range(3):
+    env.reset()
+    first, second = env.task._arena.openings  # pylint: disable=protected-access
+    assert (first.kind, second.kind) == ('slit', kind)
+    assert (second.bottom_m > 0) == (kind == 'window')
+    assert second.bottom_m <= highest_bottom
+    assert lowest_top <= second.top_m < BARRIER_HEIGHT_M
+
+
 def _second(**changes):
   fields = dict(entrance_x_m=5.6, length_m=0.4, offset_y_m=0.7, width_m=0.7)
   fields.update(changes)
@@ -87,6 +104,10 @@ def _second(**changes):
     (dataclasses.replace(_second(), corridor_centre_y_m=2.2),
      'wall before the hall side'),
     (_second(width_m=0.3), 'closed frame'),
+    (_second(bottom_m=0.2, top_m=1.6), 'cannot always be passed'),
+    (_second(bottom_m=0.6, top_m=2.0), 'cannot always be passed'),
+    (_second(top_m=BARRIER_HEIGHT_M + 0.1), 'within the barrier'),
+    (_second(bottom_m=0.2, top_m=BARRIER_HEIGHT_M), 'must stay below'),
     (dataclasses.replace(_second(), drop_x_m=6.1), 'after the last exit'),
     (dataclasses.replace(_second(), hall_end_x_m=7.5), 'beyond the drop'),
 ])
@@ -128,7 +149,8 @@ def test_the_route_stops_short_of_each_next_barrier():
     route_lib.Route((5.6, 3.0))
 
 
-@pytest.mark.parametrize('name', ['slalom_box', 'cluttered_box'])
+@pytest.mark.parametrize('name', ['slalom_box', 'cluttered_box',
+                                  'slalom_window_any'])
 def test_the_fixed_variant_mission_succeeds(name):
   env = morph_tasks.load(name, seed=0)
   agent = ScriptedAgent.for_env(env)
@@ -136,5 +158,5 @@ def test_the_fixed_variant_mission_succeeds(name):
   m = result.metrics
   assert m['success'], m['failure_reason']
   assert m['wall_contacts'] == 0
-  if name == 'slalom_box':
+  if name.startswith('slalom'):
     assert agent.planner.route.passed == 2
