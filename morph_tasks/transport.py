@@ -62,6 +62,8 @@ class Transport(composer.Task):
   - `physics_error`: the simulation diverged.
   - `crash_tilt`: the vehicle tilted past `max_tilt_rad` (60 degrees).
   - `crash_floor`: the vehicle's frame (not its members) hit the floor.
+  - `obstacle_contact`: any part of the vehicle touched an obstacle (a
+    crate, a pillar).
   - `bypassed_passage`: the vehicle or the payload was within a passage's
     x-range outside all its openings (beside one in y, above or below it):
     the passage is judged by where they cross, not by x alone.
