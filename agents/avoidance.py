@@ -115,6 +115,8 @@ class Avoidance:
   def near_seen(self, xy_m, radius_m):
     """Whether a circle of `radius_m` about `xy_m` would bring the open
     members nearer than `clearance_m` to anything seen in the way."""
+    if not self.expected:
+      return False
     points = self._all_points()
     if not points.size:
       return False
@@ -155,6 +157,8 @@ class Avoidance:
 
   def _detour(self, a_xy, b_xy):
     """Waypoints (x, y) between a and b that keep clear of the points."""
+    if not self.expected:  # Nothing was looked at: straight on.
+      return []
     points = self._all_points()
     c = self._p.clearance_m
     length = float(np.linalg.norm(b_xy - a_xy))
