@@ -8,6 +8,16 @@ direction), within the hall and short of the barrier. The steps are
 bounded in number and each must fit in the brief's time limit; past them
 the planner refuses (`payload_not_found`) with a safe landing.
 
+Where it stays short: in the realistic sweep's seven `payload_not_found`
+trials (at 877e8e3, replayed against the simulator's truth in a scratch
+script) the cylinders rolled across their axis, not down the wind, at
+0.1 to 0.45 m/s, from before the vehicle came or from a gust during the
+descent; five stopped against a side wall (|y| 2.78-2.92 m), one against
+the barrier, one 1.7 m aside of where it had been seen. The circle's centre is kept within |y| <= 1.74 m
+(the wall less the circle's radius, the open reach and the margin), and
+over a payload at the wall the open members, reaching 0.66 m, would meet
+the wall: such payloads end in the refusal.
+
 The payload is then the object nearest the search centre, as it was the
 one nearest the nominal pickup. A distractor lying nearer the new centre
 than the payload would be taken for it: neither the object's size nor its
