@@ -37,6 +37,15 @@ class RelayParameters:
   return_speed_m_s: float = 0.8
   return_accel_m_s2: float = 0.6
   return_settle_s: float = 0.5
+  # A cylinder rolls freely across its axis, not along it: one set down
+  # with its axis along the wind stays. The wind's direction is the mean
+  # external acceleration over the hovers (no motion of the vehicle's own
+  # to drag it), taken once they add up to this long and it is this
+  # strong (a calm day reads the estimator's model errors, under 0.1).
+  wind_hover_s: float = 2.0
+  min_wind_accel_m_s2: float = 0.15
+  # A hover: the reference this slow.
+  hover_speed_m_s: float = 0.05
 
 
 def slot_offsets_m(count, spacing_m):
@@ -92,20 +101,76 @@ def return_waypoints_m(openings, height_m):
           for x_m in (opening.beyond_x_m, opening.before_x_m)]
 
 
+class HoverWind:
+  """The mean external acceleration (m/s^2, x-y) over the hovers so far.
+
+  Hovering, the vehicle's own drag is nil and what pushes it is the wind
+  on it (and on a payload it carries, the same way); the mean over seconds
+  of hovers averages the gusts out. Kept over every leg.
+  """
+
+  def __init__(self):
+    self._sum_m_s = np.zeros(2)
+    self.hover_s = 0.0
+
+  def add(self, external_accel_m_s2, dt_s):
+    self._sum_m_s += np.asarray(external_accel_m_s2, float)[:2] * dt_s
+    self.hover_s += dt_s
+
+  def direction_rad(self, min_hover_s, min_accel_m_s2):
+    """The direction the wind blows to, or None while not yet known."""
+    if self.hover_s < min_hover_s:
+      return None
+    mean = self._sum_m_s / self.hover_s
+    if np.linalg.norm(mean) < min_accel_m_s2:
+      return None
+    return float(np.arctan2(mean[1], mean[0]))
+
+
+def yaw_for_axis_along_rad(wind_rad, axis_in_body_rad, yaw_now_rad):
+  """The vehicle's yaw that turns a carried cylinder's axis (at
+  `axis_in_body_rad` from the vehicle's x) along the wind, either way round:
+  of the two, the one nearer `yaw_now_rad`."""
+  yaw = wind_rad - axis_in_body_rad
+  return float(yaw_now_rad + (yaw - yaw_now_rad + np.pi / 2) % np.pi
+               - np.pi / 2)
+
+
 class RelayLeg(planner_lib.MissionPlanner):
   """The mission planner for one payload, releasing it in its slot.
 
   It notes each opening as it enters it (`openings_flown`), for the flight
-  back.
+  back; it follows the wind over its hovers (`HoverWind`, shared by the
+  legs), and releases a cylinder with its axis along the wind.
   """
 
-  def __init__(self, calibration, parameters, drop_offset_m):
+  def __init__(self, calibration, parameters, drop_offset_m,
+               relay_parameters=RelayParameters(), wind=None):
     self._drop_offset_m = np.asarray(drop_offset_m, float)
+    self._relay = relay_parameters
+    self.wind = HoverWind() if wind is None else wind
     self.openings_flown = []
+    self._time_s = 0.0
+    self._axis_in_body_rad = None  # A grasped cylinder's, at the grasp.
     super().__init__(calibration, parameters)
+
+  def step(self, time_s, *args, **kwargs):
+    self._time_s = time_s
+    return super().step(time_s, *args, **kwargs)
+
+  def observe_disturbance(self, external_accel_m_s2, dt_s):
+    super().observe_disturbance(external_accel_m_s2, dt_s)
+    speed = np.linalg.norm(self.reference(self._time_s).velocity)
+    if speed < self._relay.hover_speed_m_s:
+      self.wind.add(external_accel_m_s2, dt_s)
 
   def _enter(self, phase, time_s, segment):
     super()._enter(phase, time_s, segment)
+    if phase == 'grasp':
+      payload = self.payload
+      self._axis_in_body_rad = (
+          float(payload.yaw_rad - self._end_state().yaw_rad)
+          if payload is not None and payload.shape == 'cylinder' else None)
     if phase == 'passage':
       self.openings_flown.append(OpeningFlown(
           centre_y_m=float(self.passage.centre_y_m),
@@ -114,9 +179,20 @@ class RelayLeg(planner_lib.MissionPlanner):
           beyond_x_m=float(segment.goal.position[0])))
 
   def _release_over(self, time_s, target_xy_m, source):
-    """Over the zone's centre (as seen or told) plus this payload's slot."""
+    """Over the zone's centre (as seen or told) plus this payload's slot;
+    a cylinder turned there with its axis along the wind, if it is known."""
+    start = self._end_state()
     super()._release_over(
         time_s, np.asarray(target_xy_m, float) + self._drop_offset_m, source)
+    wind_rad = self.wind.direction_rad(self._relay.wind_hover_s,
+                                       self._relay.min_wind_accel_m_s2)
+    if self._axis_in_body_rad is None or wind_rad is None:
+      return
+    yaw = yaw_for_axis_along_rad(wind_rad, self._axis_in_body_rad,
+                                 start.yaw_rad)
+    self._segment = self._move(start, self._segment.goal.position, time_s,
+                               yaw_rad=yaw, carrying=True)
+    self._set_deadline()
 
   @property
   def zone_centre_xy_m(self):
@@ -209,6 +285,7 @@ class RelayAgent(ScriptedAgent):
   def __init__(self, calibration, data_sheet, control_timestep_s,
                relay_parameters=RelayParameters(), **kwargs):
     self._relay = relay_parameters
+    self._wind = HoverWind()
     self._legs = []
     self._briefs = ()
     super().__init__(calibration, data_sheet, control_timestep_s, **kwargs)
@@ -218,6 +295,7 @@ class RelayAgent(ScriptedAgent):
       self.planner = self._legs[0]
     self._legs = []
     self._briefs = ()
+    self._wind = HoverWind()
     super().reset()
 
   @property
@@ -245,7 +323,8 @@ class RelayAgent(ScriptedAgent):
   def _start_leg(self, time_s, position, brief):
     offsets = slot_offsets_m(len(self._briefs), self._relay.slot_spacing_m)
     self.planner = RelayLeg(self._calibration, self._planner_parameters,
-                            offsets[len(self._legs)])
+                            offsets[len(self._legs)], self._relay,
+                            self._wind)
     self._legs.append(self.planner)
     self.planner.start(time_s, position, brief)
 

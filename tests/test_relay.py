@@ -232,3 +232,27 @@ def test_a_relay_across_a_slalom_flies_back_through_both_openings():
   assert metrics['wall_contacts'] == 0
   assert [(o['crossings_forward'], o['crossings_back'])
           for o in metrics['openings']] == [(2, 1), (2, 1)]
+
+
+def test_the_wind_over_the_hovers_names_a_direction_once_known():
+  wind = relay.HoverWind()
+  wind.add([0.0, 0.4, -0.2], 1.0)
+  assert wind.direction_rad(min_hover_s=2.0, min_accel_m_s2=0.15) is None
+  wind.add([0.0, 0.0, 0.0], 1.0)  # A mean of 0.2 m/s^2 along +y.
+  assert wind.direction_rad(2.0, 0.15) == pytest.approx(np.pi / 2)
+  assert wind.direction_rad(2.0, 0.25) is None  # Too weak to tell.
+
+
+@pytest.mark.parametrize('wind_deg,axis_in_body_deg,yaw_now_deg,yaw_deg', [
+    (80.0, 0.0, 0.0, 80.0),
+    (100.0, 0.0, 0.0, -80.0),  # The axis either way round: the nearer turn.
+    (10.0, 90.0, 0.0, -80.0),
+    (10.0, 90.0, 170.0, 100.0),
+])
+def test_a_cylinder_is_turned_with_its_axis_along_the_wind(
+    wind_deg, axis_in_body_deg, yaw_now_deg, yaw_deg):
+  yaw = relay.yaw_for_axis_along_rad(np.radians(wind_deg),
+                                     np.radians(axis_in_body_deg),
+                                     np.radians(yaw_now_deg))
+  assert np.degrees(yaw) == pytest.approx(yaw_deg)
+  assert abs(yaw - np.radians(yaw_now_deg)) <= np.pi / 2
