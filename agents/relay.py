@@ -6,9 +6,14 @@ brief of that payload's pickup. The payloads are set down side by side in
 the zone: leg k releases at the zone's centre plus its slot's offset. Between
 legs the vehicle flies back with its members closed through every opening
 it came by, last first, each along the centre line it came by, to the
-viewpoint before the first entrance, where the next leg takes off in place. The zone's centre the first leg found
-(its marker, under conditions that give the zone only roughly) is the next
-legs' brief.
+viewpoint before the first entrance, where the next leg takes off in
+place. The zone's centre the first leg found (its marker, under conditions
+that give the zone only roughly) is the next legs' brief.
+
+A payload waits in the zone while the next is fetched. A cylinder rolls
+freely across its axis in the wind (and not along it), so each leg sets
+a cylinder down with its axis along the wind as the hovers have measured
+it; the error of that estimate (some degrees) still rolls it, slowly.
 
 It sees what the scripted agent sees (SPEC.md section 5); the brief's
 observation lists each payload's nominal pickup (x, y), then the zone's
