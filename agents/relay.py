@@ -11,9 +11,10 @@ place. The zone's centre the first leg found (its marker, under conditions
 that give the zone only roughly) is the next legs' brief.
 
 A payload waits in the zone while the next is fetched. A cylinder rolls
-freely across its axis in the wind (and not along it), so each leg sets
-a cylinder down with its axis along the wind as the hovers have measured
-it; the error of that estimate (some degrees) still rolls it, slowly.
+freely across its axis in the wind (and not along it): the planner sets it
+down with its axis along the wind (`placement`), here the wind as the
+hovers of every leg have measured it; the error of that estimate (some
+degrees) still rolls it, slowly.
 
 It sees what the scripted agent sees (SPEC.md section 5); the brief's
 observation lists each payload's nominal pickup (x, y), then the zone's
@@ -184,20 +185,20 @@ class RelayLeg(planner_lib.MissionPlanner):
           beyond_x_m=float(segment.goal.position[0])))
 
   def _release_over(self, time_s, target_xy_m, source):
-    """Over the zone's centre (as seen or told) plus this payload's slot;
-    a cylinder turned there with its axis along the wind, if it is known."""
-    start = self._end_state()
+    """Over the zone's centre (as seen or told) plus this payload's slot."""
     super()._release_over(
         time_s, np.asarray(target_xy_m, float) + self._drop_offset_m, source)
+
+  def _release_yaw_rad(self):
+    """The one-payload planner's yaw for a cylinder's release, with the wind
+    as the hovers of every leg so far measured it: its scouting circles
+    are a few seconds only (the later legs' fresh), the hovers tens."""
     wind_rad = self.wind.direction_rad(self._relay.wind_hover_s,
                                        self._relay.min_wind_accel_m_s2)
     if self._axis_in_body_rad is None or wind_rad is None:
-      return
-    yaw = yaw_for_axis_along_rad(wind_rad, self._axis_in_body_rad,
-                                 start.yaw_rad)
-    self._segment = self._move(start, self._segment.goal.position, time_s,
-                               yaw_rad=yaw, carrying=True)
-    self._set_deadline()
+      return super()._release_yaw_rad()
+    return yaw_for_axis_along_rad(wind_rad, self._axis_in_body_rad,
+                                  self._end_state().yaw_rad)
 
   @property
   def zone_centre_xy_m(self):
