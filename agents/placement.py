@@ -19,6 +19,15 @@ import numpy as np
 from agents import trajectory
 
 
+def yaw_for_axis_along_rad(wind_rad, axis_in_body_rad, yaw_now_rad):
+  """The vehicle's yaw that turns a carried cylinder's axis (at
+  `axis_in_body_rad` from the vehicle's x) along the wind, either way round:
+  of the two, the one nearer `yaw_now_rad`."""
+  yaw = wind_rad - axis_in_body_rad
+  return float(yaw_now_rad + (yaw - yaw_now_rad + np.pi / 2) % np.pi
+               - np.pi / 2)
+
+
 class Placement:
   """The release and settle phases of the mission planner."""
 
@@ -65,8 +74,8 @@ class Placement:
     seen_yaw = self.payload.yaw_rad
     grasp_yaw = (seen_yaw + quarter / 2) % quarter - quarter / 2
     axis_in_body = quarter * np.round((seen_yaw - grasp_yaw) / quarter)
-    yaw = np.arctan2(wind[1], wind[0]) - axis_in_body
-    return float((yaw + quarter) % np.pi - quarter)
+    return yaw_for_axis_along_rad(float(np.arctan2(wind[1], wind[0])),
+                                  axis_in_body, 0.0)
 
   def _step_marker_look(self, time_s):
     p = self._p

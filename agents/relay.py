@@ -25,6 +25,7 @@ import dataclasses
 
 import numpy as np
 
+from agents import placement
 from agents import planner as planner_lib
 from agents import trajectory
 from agents.scripted import ScriptedAgent
@@ -133,15 +134,6 @@ class HoverWind:
     return float(np.arctan2(mean[1], mean[0]))
 
 
-def yaw_for_axis_along_rad(wind_rad, axis_in_body_rad, yaw_now_rad):
-  """The vehicle's yaw that turns a carried cylinder's axis (at
-  `axis_in_body_rad` from the vehicle's x) along the wind, either way round:
-  of the two, the one nearer `yaw_now_rad`."""
-  yaw = wind_rad - axis_in_body_rad
-  return float(yaw_now_rad + (yaw - yaw_now_rad + np.pi / 2) % np.pi
-               - np.pi / 2)
-
-
 class RelayLeg(planner_lib.MissionPlanner):
   """The mission planner for one payload, releasing it in its slot.
 
@@ -197,8 +189,8 @@ class RelayLeg(planner_lib.MissionPlanner):
                                        self._relay.min_wind_accel_m_s2)
     if self._axis_in_body_rad is None or wind_rad is None:
       return super()._release_yaw_rad()
-    return yaw_for_axis_along_rad(wind_rad, self._axis_in_body_rad,
-                                  self._end_state().yaw_rad)
+    return placement.yaw_for_axis_along_rad(
+        wind_rad, self._axis_in_body_rad, self._end_state().yaw_rad)
 
   @property
   def zone_centre_xy_m(self):

@@ -9,6 +9,7 @@ from dm_control import composer
 
 import agents
 import morph_tasks
+from agents import placement
 from agents import relay
 from arenas.transport import PayloadLayout
 from arenas.transport import TransportArena
@@ -251,8 +252,8 @@ def test_the_wind_over_the_hovers_names_a_direction_once_known():
 ])
 def test_a_cylinder_is_turned_with_its_axis_along_the_wind(
     wind_deg, axis_in_body_deg, yaw_now_deg, yaw_deg):
-  yaw = relay.yaw_for_axis_along_rad(np.radians(wind_deg),
-                                     np.radians(axis_in_body_deg),
-                                     np.radians(yaw_now_deg))
+  yaw = placement.yaw_for_axis_along_rad(np.radians(wind_deg),
+                                         np.radians(axis_in_body_deg),
+                                         np.radians(yaw_now_deg))
   assert np.degrees(yaw) == pytest.approx(yaw_deg)
   assert abs(yaw - np.radians(yaw_now_deg)) <= np.pi / 2
