@@ -31,11 +31,17 @@ def test_bench_writes_its_report(tmp_path):
                        ('env_realistic', 'ratio_to_raw'),
                        ('env_realistic', 'step_time_to_ideal'),
                        ('env_realistic', 'constraint_rows'),
+                       ('env_hover', 'step_time_to_ideal'),
+                       ('env_hover', 'step_time_to_ideal_cpu'),
                        ('sweep', 'missions_per_hour')):
     stats = report[section][key]
     assert stats['min'] <= stats['median'] <= stats['max']
     assert stats['min'] > 0
     assert len(stats['runs']) == 1
+  for name in ('ideal', 'realistic'):
+    hover = report['env_hover'][name]
+    assert hover['steps_per_s']['min'] > 0
+    assert hover['constraint_rows']['min'] > 0
   assert report['raw']['timestep_s'] == transport.PHYSICS_TIMESTEP_S
   assert list(report['missions']) == list(bench.MISSION_CONDITIONS)
   for mission in report['missions'].values():

@@ -21,6 +21,11 @@ SPEC.md section 8). Pinned to one CPU it measures:
            flight are shown: they set much of mj_step's cost, and the random
            flights part ways (rotor lag, wind, disturbances), so the ratio
            holds the flights' physics as well as the conditions' Python.
+  hover    like for like: the ideal and the realistic env flying the same
+           hover flight (the flight controller on the true state, a new set
+           point every second, cameras off), their constraint rows about
+           equal, taking turns in blocks; the realistic step's time over the
+           ideal's.
   missions a full scripted mission with vision under each of --missions
            (`ideal`, `realistic`, and `realistic_cameras_10_5_hz`: realistic
            with the down camera at 10 Hz and the front camera at 5 Hz, four
@@ -336,6 +341,22 @@ def run(task_name, seed, repetitions, control_steps,
       step_time_to_ideal_cpu=summary(
           ideal['env_steps_per_cpu_s'] / realistic['env_steps_per_cpu_s']
           for ideal, realistic in zip(runs, realistic_runs)))
+  # Like for like: both presets on the same hover flight, equal contacts.
+  hovers = [bench_env.measure_hover(task_name, seed, control_steps)
+            for _ in range(repetitions)]
+  report['env_hover'] = dict(
+      {name: dict(
+          steps_per_s=summary(h[name]['steps_per_s'] for h in hovers),
+          steps_per_cpu_s=summary(h[name]['steps_per_cpu_s'] for h in hovers),
+          constraint_rows=summary(h[name]['constraint_rows'] for h in hovers),
+          episodes_ended=[h[name]['episodes_ended'] for h in hovers])
+       for name in ('ideal', 'realistic')},
+      step_time_to_ideal=summary(
+          h['ideal']['steps_per_s'] / h['realistic']['steps_per_s']
+          for h in hovers),
+      step_time_to_ideal_cpu=summary(
+          h['ideal']['steps_per_cpu_s'] / h['realistic']['steps_per_cpu_s']
+          for h in hovers))
   report['peak_rss_mb_after_raw_and_env'] = peak_rss_mb()
   if missions:
     log(f'missions: {", ".join(missions)}')
@@ -393,6 +414,16 @@ def format_table(report):
       '', digits=3, bar=f'<= {BARS["realistic_step_to_ideal"]}')
   row('  the same in CPU time', realistic['step_time_to_ideal_cpu'], '',
       digits=3)
+  hover = report['env_hover']
+  lines.append('like for like: env, the same hover flight (flight controller '
+               'on the true state), no cameras')
+  for name in ('ideal', 'realistic'):
+    row(f'  {name} env', hover[name]['steps_per_s'], 'steps/s')
+    row(f'  {name} constraint rows a step', hover[name]['constraint_rows'],
+        '', digits=1)
+  row('  step time realistic / ideal (wall)', hover['step_time_to_ideal'],
+      '', digits=3, bar=f'<= {BARS["realistic_step_to_ideal"]}')
+  row('  the same in CPU time', hover['step_time_to_ideal_cpu'], '', digits=3)
   for label, mission in report.get('missions', {}).items():
     metrics = mission['metrics'] or {}
     conditions = ', '.join(f'{k}={v}' for k, v in mission['conditions'].items())
