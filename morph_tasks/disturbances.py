@@ -84,6 +84,38 @@ class _NormalBatches:
     return self._draws[self._next - 1]
 
 
+class _NoisyGears:
+  """The rotors' gears under thrust noise, computed a batch of steps at a time.
+
+  Step k's gear of rotor i is nominal_i * f_i * (1 + noise_frac * n_ki),
+  n the stream's standard normal draws in batches as `_NormalBatches`
+  takes them: the same products, element by element, as one step at a time,
+  with one copy a step instead of a dozen small numpy and list operations.
+  `next` gives the step's gears (a view: copy it out, do not keep it) and
+  its thrust gears (the gears' thrust column) as a list of floats.
+  """
+
+  def __init__(self, random_state, nominal_gear, thrust_factor, noise_frac,
+               batch=500):
+    self._random_state, self._batch = random_state, batch
+    self._nominal_gear = nominal_gear
+    self._thrust_factor = np.array(thrust_factor)
+    self._noise_frac = noise_frac
+    self._nominal_thrust_gear = nominal_gear[:, 2].copy()
+    self._next = batch
+
+  def next(self):
+    if self._next == self._batch:
+      draws = self._random_state.standard_normal(
+          (self._batch, len(self._thrust_factor)))
+      factors = self._thrust_factor * (1.0 + self._noise_frac * draws)
+      self._gears = self._nominal_gear * factors[:, :, None]
+      self._thrust_gears = (self._nominal_thrust_gear * factors).tolist()
+      self._next = 0
+    self._next += 1
+    return self._gears[self._next - 1], self._thrust_gears[self._next - 1]
+
+
 class Wind:
   """A mean wind of random horizontal direction plus gusts, per axis.
 
@@ -177,8 +209,11 @@ class WorldDisturbances:
     self._thrust_factor = (1.0 + drawn.stream('rotor_spread').uniform(
         -spread, spread, rotors)).tolist()
     self._set_gear(model, self._thrust_factor)
-    self._thrust_noise_frac = drawn.rotor_thrust_noise_frac
-    self._thrust_noise = _NormalBatches(drawn.stream('rotor_noise'), (rotors,))
+    self._noisy_gears = None
+    if drawn.rotor_thrust_noise_frac > 0:
+      self._noisy_gears = _NoisyGears(
+          drawn.stream('rotor_noise'), self._nominal_gear, self._thrust_factor,
+          drawn.rotor_thrust_noise_frac)
     model.opt.density = drawn.air_density_kg_m3
     model.opt.viscosity = drawn.air_viscosity_pa_s
     self._wind = None
@@ -201,10 +236,14 @@ class WorldDisturbances:
     """Each rotor's nominal gear times its factor (a list of floats)."""
     self._gear_factor[:, 0] = factor
     np.multiply(self._nominal_gear, self._gear_factor, out=self._gear)
-    if not isinstance(self._actuator_ids, slice):
-      model.actuator_gear[self._actuator_ids] = self._gear
+    self._write_gear(model)
     self._thrust_gear = [g * f for g, f in zip(self._nominal_thrust_gear,
                                                factor)]
+
+  def _write_gear(self, model):
+    """Puts `_gear` into the model, where it is not a view into it already."""
+    if not isinstance(self._actuator_ids, slice):
+      model.actuator_gear[self._actuator_ids] = self._gear
 
   def _bind_data(self, data):
     """Views into `data` of what the wrench reads and writes, made once per
@@ -227,10 +266,10 @@ class WorldDisturbances:
     if self._wind:
       self._wind.step()
       self._wind_view[:] = self._wind.velocity_list_m_s
-    if self._thrust_noise_frac > 0:
-      frac = self._thrust_noise_frac
-      self._set_gear(model, [f * (1.0 + frac * n) for f, n in zip(
-          self._thrust_factor, self._thrust_noise.next().tolist())])
+    if self._noisy_gears is not None:
+      gear, self._thrust_gear = self._noisy_gears.next()
+      self._gear[:] = gear
+      self._write_gear(model)
     if self._applies_force:
       self._wrench_view[:] = self._body_wrench()
 

@@ -74,6 +74,22 @@ def test_rotor_spread_and_noise_scale_thrust_and_yaw_torque_together():
   np.testing.assert_allclose(thrust.std(0) / means, noise, rtol=0.2)
 
 
+def test_noisy_gears_are_the_step_by_step_products_across_batches():
+  # A batch of steps at a time gives, bit for bit, each step's
+  # nominal * factor * (1 + frac * n) on the stream's draws in order.
+  nominal = np.arange(1.0, 25.0).reshape(4, 6) / 7.0
+  factor, frac = [1.01, 0.98, 1.02, 0.995], 0.02
+  gears = disturbances._NoisyGears(np.random.RandomState(3), nominal, factor,
+                                   frac, batch=7)
+  draws = np.random.RandomState(3).standard_normal((3, 7, 4)).reshape(21, 4)
+  for n in draws:
+    gear, thrust_gear = gears.next()
+    step = [f * (1.0 + frac * d) for f, d in zip(factor, n.tolist())]
+    expected = nominal * np.array(step)[:, None]
+    assert gear.tobytes() == expected.tobytes()
+    assert thrust_gear == [g * f for g, f in zip(nominal[:, 2].tolist(), step)]
+
+
 # -- Air and wind -----------------------------------------------------------
 
 def test_sphere_in_a_steady_wind_feels_its_drag():
