@@ -41,6 +41,7 @@ import itertools
 import math
 
 import numpy as np
+from numpy.linalg import _umath_linalg
 
 GRAVITY_M_S2 = 9.81
 _OBS = 'quadcopter/'
@@ -208,6 +209,10 @@ class StateEstimator:
     # The same as diagonal matrices: adding one is a single numpy call (the
     # zeros leave the other elements as they are).
     self._process_noise = np.diag(self._process_var)
+    # The process noise of k steps, k up to the samples kept (the same
+    # products as computed at each step).
+    self._process_noise_of_steps = [
+        k * self._process_noise for k in range(self._lag_steps + 2)]
     self._measurement_noise = np.diag(self._measurement_var)
     # The error-state transition and the measurement matrix; the blocks that
     # change with the state are filled in each step.
@@ -320,7 +325,7 @@ class StateEstimator:
       self._predict(nominal, before, after)
     covariance = self._covariance.copy()
     if len(self._samples) > 1:
-      covariance += (len(self._samples) - 1) * self._process_noise
+      covariance += self._process_noise_of_steps[len(self._samples) - 1]
     if self._exact_pose:
       nominal.position, nominal.velocity = position.tolist(), velocity.tolist()
       nominal.quaternion = quaternion.tolist()
@@ -419,7 +424,7 @@ class StateEstimator:
     ph = p @ h.T
     innovation = h @ ph
     innovation += self._measurement_noise
-    gain = ph @ np.linalg.inv(innovation)
+    gain = ph @ _inverse(innovation)
     correction = gain @ residual
     p -= gain @ ph.T
     # Rounding must not make it lose its symmetry.
@@ -494,6 +499,21 @@ class FloorHeightBias:
 # arithmetic costs more than the arithmetic.
 
 
+def _inverse(matrix):
+  """`np.linalg.inv` of a square float64 matrix: numpy's own LAPACK call
+  under the same error state (a singular matrix raises `LinAlgError`),
+  without the checks and conversions for other inputs, which cost as much
+  as inverting the filter's 12 x 12 innovation."""
+  with np.errstate(call=_raise_singular, invalid='call', over='ignore',
+                   divide='ignore', under='ignore'):
+    return _umath_linalg.inv(matrix, signature='d->d')
+
+
+def _raise_singular(error, flag):
+  del error, flag  # numpy's error callback arguments.
+  raise np.linalg.LinAlgError('Singular matrix')
+
+
 def _normalized(q):
   return q / math.sqrt(float(q @ q))
 
@@ -502,7 +522,9 @@ def _quat_log(q):
   """The rotation vector of a unit quaternion, the shorter way round."""
   if q[0] < 0.0:
     q = -q
-  sine = float(np.linalg.norm(q[1:]))
+  # np.linalg.norm's own arithmetic on a vector, without its dispatch.
+  vector = q[1:]
+  sine = math.sqrt(float(vector.dot(vector)))
   if sine < 1e-12:
     return 2.0 * q[1:]
   return q[1:] * (2.0 * math.atan2(sine, q[0]) / sine)
