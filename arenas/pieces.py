@@ -313,10 +313,10 @@ class PickupPad(composer.Entity):
 class DropZone(composer.Entity):
   """A flat disc on the floor that detects the geoms registered with it.
 
-  In the spirit of dm_control's `PositionDetector`: after every physics
-  step it sets, for each registered geom, whether the geom's centre lies
-  within `radius_m` of the zone's centre horizontally; the flags are
-  cleared each episode. The disc has no collisions: a marking, not an
+  In the spirit of dm_control's `PositionDetector`: it tells, for each
+  registered geom, whether the geom's centre lay within `radius_m` of the
+  zone's centre horizontally after the last physics step (never before the
+  episode's first). The disc has no collisions: a marking, not an
   obstacle. With `centre_radius_m` it is a ring of `rgba` around a centre
   disc of `centre_rgba`, just above it.
   """
@@ -338,7 +338,8 @@ class DropZone(composer.Entity):
     self._xy_m = (0.0, 0.0)
     self._detected_geoms = []
     self._detected_ids = []
-    self._inside = []
+    self._data = None
+    self._episode_start_s = None
 
   def set_position(self, xy_m):
     """Moves the zone; call from the arena's `regenerate`."""
@@ -350,25 +351,29 @@ class DropZone(composer.Entity):
   def register_geoms(self, *geoms):
     """Geoms whose presence the zone reports (`inside`)."""
     self._detected_geoms.extend(geoms)
-    self._inside.extend(False for _ in geoms)
 
   def after_compile(self, physics, random_state):
     self._detected_ids = [int(physics.bind(geom).element_id)
                           for geom in self._detected_geoms]
 
   def initialize_episode(self, physics, random_state):
-    self._inside = [False] * len(self._detected_geoms)
-
-  def after_substep(self, physics, random_state):
-    xpos = physics.data.ptr.geom_xpos
-    x, y = self._xy_m
-    for i, geom_id in enumerate(self._detected_ids):
-      self._inside[i] = math.hypot(xpos[geom_id, 0] - x,
-                                   xpos[geom_id, 1] - y) <= self._radius_m
+    # Read when asked, from the state the last physics step left: the same
+    # answer as working it out after every physics step (nothing moves the
+    # geoms between steps), without a hook on every one of them.
+    self._data = physics.data.ptr
+    self._episode_start_s = float(self._data.time)
 
   def inside(self, geom):
-    """Whether `geom`'s centre was in the zone after the last physics step."""
-    return self._inside[self._detected_geoms.index(geom)]
+    """Whether `geom`'s centre was in the zone after the last physics step
+    (False before the episode's first)."""
+    geom_id = self._detected_ids[self._detected_geoms.index(geom)]
+    data = self._data
+    if data is None or data.time == self._episode_start_s:
+      return False
+    x, y = self._xy_m
+    xpos = data.geom_xpos
+    return math.hypot(xpos[geom_id, 0] - x,
+                      xpos[geom_id, 1] - y) <= self._radius_m
 
   @property
   def mjcf_model(self):
