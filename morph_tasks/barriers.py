@@ -100,6 +100,10 @@ class WallClearance:
     best = min(self.min_m, WALL_CLEARANCE_HORIZON_M)
     bounds = self._lower_bounds(physics)
     measure = bounds < max(best, 0.0) + _CLEARANCE_BOUND_MARGIN_M
+    # Most states have no pair to measure: then skip argwhere's cost.
+    if not measure.any():
+      self.min_m = best
+      return
     for wall, mover in np.argwhere(measure):
       distance = mujoco.mj_geomDistance(
           physics.model.ptr, physics.data.ptr,
