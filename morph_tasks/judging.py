@@ -181,6 +181,27 @@ def log_column(name, index):
   return name if index == 0 else f'{name}_{index}'
 
 
+class StateViews:
+  """Views into one MjData of what the task's hooks read every step.
+
+  A view reads the current state. Making one (what `data.xpos` and the
+  other MjData attributes do at each access) costs more than most of the
+  reads, several times a step; these are made once per MjData. `hub`,
+  `com`, `xmat` and `cvel` are the vehicle body's rows.
+  """
+
+  def __init__(self, data, vehicle_body_id):
+    self.data = data
+    self.hub = data.xpos[vehicle_body_id]
+    self.com = data.subtree_com[vehicle_body_id]
+    self.xmat = data.xmat[vehicle_body_id]
+    self.cvel = data.cvel[vehicle_body_id]
+    self.geom_xpos = data.geom_xpos
+    self.site_xpos = data.site_xpos
+    self.qpos = data.qpos
+    self.warnings = data.warning.number  # As dm_control's Physics keeps it.
+
+
 def pair_set(a_ids, b_ids):
   """Every (geom, geom) pair with one in a and the other in b, both orders."""
   pairs = {(int(a), int(b)) for a in a_ids for b in b_ids}

@@ -442,6 +442,7 @@ class Transport(composer.Task):
     self._wall_zones_payload_x = tuple(
         (judge.geom_id, x_lo - 2 * judge.reach_m, x_hi + 2 * judge.reach_m)
         for judge in self._judges)
+    self._views = None  # Bound at the first hook (`_views_of`).
 
   # -- Hooks ----------------------------------------------------------------
 
@@ -453,42 +454,48 @@ class Transport(composer.Task):
     # Count every onset of wall contact, which a control-rate check could
     # miss. This runs every physics step: far from the barrier it is two
     # comparisons, near it one set operation.
-    touching = (self._near_barrier(physics.data.ptr)
+    touching = (self._near_barrier(self._views_of(physics.data.ptr))
                 and not self._wall_mover_pairs.isdisjoint(
                     judging.contact_pairs(physics)))
     if touching and not self._wall_touching:
       self._wall_contacts += 1
     self._wall_touching = touching
 
-  def _near_barrier(self, data):
+  def _views_of(self, data):
+    """The hooks' `judging.StateViews` of `data`, made once per MjData."""
+    if self._views is None or self._views.data is not data:
+      self._views = judging.StateViews(data, self._vehicle_body_id)
+    return self._views
+
+  def _near_barrier(self, views):
     """Whether the vehicle or a payload is within reach of the barrier."""
     lo, hi = self._wall_zone_vehicle_x
-    return lo < data.xpos[self._vehicle_body_id, 0] < hi or any(
-        payload_lo < data.geom_xpos[geom_id, 0] < payload_hi
+    geom_xpos = views.geom_xpos
+    return lo < views.hub[0] < hi or any(
+        payload_lo < geom_xpos[geom_id, 0] < payload_hi
         for geom_id, payload_lo, payload_hi in self._wall_zones_payload_x)
 
   def after_step(self, physics, random_state):
-    data = physics.data.ptr
-    body = self._vehicle_body_id
-    com = data.subtree_com[body].copy()
-    tilt = math.acos(min(1.0, max(-1.0, float(data.xmat[body, 8]))))
-    tips = data.site_xpos[self._tip_point_ids]  # Fancy indexing: a copy.
+    views = self._views_of(physics.data.ptr)
+    com = views.com.copy()
+    tilt = math.acos(min(1.0, max(-1.0, float(views.xmat[8]))))
+    tips = views.site_xpos[self._tip_point_ids]  # Fancy indexing: a copy.
     contact_pairs = judging.contact_pairs(physics)
-    if self._near_barrier(data):
+    if self._near_barrier(views):
       self._wall_clearance.update(physics)
     columns = {}
     for judge in self._judges:
       columns.update(judge.observe(physics, contact_pairs))
-    self._log.append(time_s=float(data.time), hub=data.xpos[body].copy(),
+    self._log.append(time_s=float(views.data.time), hub=views.hub.copy(),
                      com=com, tilt=tilt, tips=tips, **columns)
-    self._update_progress(physics, com, tilt, contact_pairs)
+    self._update_progress(physics, views, com, tilt, contact_pairs)
 
-  def _update_progress(self, physics, com, tilt, contact_pairs):
+  def _update_progress(self, physics, views, com, tilt, contact_pairs):
     progress = self._progress
     if progress.failed or progress.success_time_s is not None:
       return
-    data = physics.data.ptr
-    if not np.isfinite(data.qpos).all() or data.warning.number[
+    data = views.data
+    if not np.isfinite(views.qpos).all() or views.warnings[
         _DIVERGENCE_WARNINGS].any():
       progress.crashed, progress.failure_reason = True, 'physics_error'
       return
@@ -501,13 +508,12 @@ class Transport(composer.Task):
     if not self._obstacle_vehicle_pairs.isdisjoint(contact_pairs):
       progress.failure_reason = 'obstacle_contact'
       return
-    if self._passages.outside(data.xpos[self._vehicle_body_id]):
+    if self._passages.outside(views.hub):
       progress.failure_reason = 'bypassed_passage'
       return
     stable = (tilt < self._exit_max_tilt_rad
               and com[2] > self._exit_min_altitude_m
-              and math.hypot(*data.cvel[self._vehicle_body_id, 3:])
-              < self._exit_max_speed_m_s)
+              and math.hypot(*views.cvel[3:]) < self._exit_max_speed_m_s)
     for judge in self._judges:
       judge.update(physics, com, stable)
     if (isinstance(progress, RelayProgress) and not progress.failed
