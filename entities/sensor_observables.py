@@ -127,7 +127,9 @@ class SensorReading(observable.MJCFFeature):
         np.arange(model.sensor_adr[i], model.sensor_adr[i] + model.sensor_dim[i])
         for i in (physics.bind(s).element_id for s in sensors)])
     start, stop = int(indices[0]), int(indices[-1]) + 1
-    data = physics.data.ptr
+    # A view of the whole array, made once: `data.sensordata` makes a new
+    # one at each access.
+    sensordata = physics.data.ptr.sensordata
     if np.array_equal(indices, np.arange(start, stop)):
-      return lambda: data.sensordata[start:stop].copy()
-    return lambda: data.sensordata[indices]
+      return lambda: sensordata[start:stop].copy()
+    return lambda: sensordata[indices]

@@ -199,6 +199,7 @@ class StateViews:
     self.geom_xpos = data.geom_xpos
     self.site_xpos = data.site_xpos
     self.qpos = data.qpos
+    self.ctrl = data.ctrl
     self.warnings = data.warning.number  # As dm_control's Physics keeps it.
 
 

@@ -447,7 +447,9 @@ class Transport(composer.Task):
   # -- Hooks ----------------------------------------------------------------
 
   def before_step(self, physics, action, random_state):
-    super().before_step(physics, action, random_state)
+    # composer.Task's: the action is the control signal (its
+    # `physics.set_control`, through the bound view).
+    np.copyto(self._views_of(physics.data.ptr).ctrl, action)
     self._disturbances.before_step(physics)
 
   def after_substep(self, physics, random_state):
