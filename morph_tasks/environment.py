@@ -32,10 +32,16 @@ _RK4 = int(mujoco.mjtIntegrator.mjINT_RK4)
 class Physics(mjcf.Physics):
   """`mjcf.Physics` whose single legacy step skips the Python overhead."""
 
+  def _reload_from_data(self, data):
+    super()._reload_from_data(data)
+    # The raw model, data and options `step` uses, looked up once per data
+    # (every other way to a new model or data comes through here): through
+    # the wrappers' properties they cost a tenth of the step's overhead.
+    self._step_pointers = (self.model.ptr, self.data.ptr, self.model.ptr.opt)
+
   def step(self, nstep=1):
-    model, data = self.model.ptr, self.data.ptr
-    if (nstep != 1 or not self.legacy_step
-        or model.opt.integrator == _RK4):
+    model, data, opt = self._step_pointers
+    if nstep != 1 or not self.legacy_step or opt.integrator == _RK4:
       return super().step(nstep)
     # What `check_invalid_state` does, without the context manager: the
     # counters are compared as bytes, and only if they moved, as numbers.
