@@ -103,19 +103,19 @@ class VehicleState:
 
   @property
   def position_std_m(self):
-    return np.sqrt(np.diag(self.covariance)[_P])
+    return np.sqrt(self.covariance.diagonal()[_P])
 
   @property
   def velocity_std_m_s(self):
-    return np.sqrt(np.diag(self.covariance)[_V])
+    return np.sqrt(self.covariance.diagonal()[_V])
 
   @property
   def attitude_std_rad(self):
-    return np.sqrt(np.diag(self.covariance)[_TH])
+    return np.sqrt(self.covariance.diagonal()[_TH])
 
   @property
   def external_accel_std_m_s2(self):
-    return np.sqrt(np.diag(self.covariance)[_D])
+    return np.sqrt(self.covariance.diagonal()[_D])
 
 
 @dataclasses.dataclass
