@@ -33,10 +33,14 @@ class PayloadHandling:
     payload is looked for since) until the payload has been seen well enough
     to descend on; then where it was seen, so that a payload a failed grasp
     (or the wind) moved stays the one followed, not a distractor nearer
-    the nominal spot. Released, it is looked for where it was set down.
+    the nominal spot; while it is followed or surveyed for, where it was
+    last seen (`search`). Released, it is looked for where it was set down.
     """
     if self.phase == 'settle' and self.drop_target_xy_m is not None:
       return tuple(self.drop_target_xy_m)
+    followed = self._followed_search_xy()
+    if followed is not None:
+      return tuple(followed)
     if self.payload is not None:
       return tuple(self.payload.position_xy_m)
     return tuple(self.search_centre_xy_m)

@@ -83,18 +83,20 @@ class PayloadEstimate:
 
 def detect_payload(image, depth_m, camera, body_position, body_quaternion,
                    pickup_xy_m, depth_noise_m_per_m2=0.0,
-                   image_noise_levels=0.0, pose_sigma_m=0.0):
+                   image_noise_levels=0.0, pose_sigma_m=0.0, like=None):
   """The object nearest the nominal pickup, or None if it is not wholly seen.
 
   `pose_sigma_m` is the pose estimate's horizontal error from one frame to
   the next; it moves the whole view, so it adds to the position's sigma.
+  `like` (width_m, shape, tolerance): only an object of that shape and a
+  width within that fraction of it may be the payload (`nearest_object`).
   """
   frame = perception.see_floor(depth_m, camera, body_position,
                                body_quaternion, depth_noise_m_per_m2)
   if frame is None:
     return None
   objects, cut = detect_objects(image, frame, camera, image_noise_levels)
-  payload = nearest_object(objects, cut, pickup_xy_m)
+  payload = nearest_object(objects, cut, pickup_xy_m, like)
   if payload is None or not pose_sigma_m:
     return payload
   return dataclasses.replace(payload, position_sigma_m=float(
@@ -142,9 +144,20 @@ def detect_objects(image, frame, camera, image_noise_levels=0.0):
   return objects, np.array(cut).reshape(-1, 2)
 
 
-def nearest_object(objects, cut, pickup_xy_m):
-  """The object nearest `pickup_xy_m`; None if a cut region is nearer."""
+def nearest_object(objects, cut, pickup_xy_m, like=None):
+  """The object nearest `pickup_xy_m`; None if a cut region is nearer.
+
+  With `like` (width_m, shape, tolerance as a fraction of the width), only
+  objects of that shape and width are candidates: from high up, distractors
+  lie in view, and the payload's size and shape as seen before tell it
+  from them (a cut region may then be anything: it is not counted).
+  """
   pickup = np.asarray(pickup_xy_m, float)
+  if like is not None:
+    width_m, shape, tolerance = like
+    objects = [o for o in objects if o.shape == shape
+               and abs(o.width_m - width_m) <= tolerance * width_m]
+    cut = ()
   best = min(objects, default=None,
              key=lambda o: np.linalg.norm(o.position_xy_m - pickup))
   if best is None:

@@ -189,7 +189,7 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement,
     """Advances the mission one control step; returns theta_m (rad)."""
     self.beliefs.add(payload_estimate, passage_estimate, marker_estimate,
                      placement_error)
-    self._note_seen(payload_estimate)
+    self._note_seen(payload_estimate, time_s)
     if time_s > self._deadline_s:
       self._abort(time_s, WAIT_REASONS.get(self.phase,
                                            f'{self.phase}_timed_out'))
@@ -252,6 +252,9 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement,
       self._align(time_s, localized, self._segment.sample(time_s))
     elif self._searching_too_long(time_s):
       self._abort(time_s, 'payload_not_found')
+    elif (time_s - self._phase_start_s >= self._p.scouting_min_time_s
+          and self._leave_circle_to_follow(time_s)):
+      return
     elif self._segment.turns(time_s) > self._p.scouting_max_turns:
       self._survey_again_or_abort(time_s, 'payload_not_found')
 
@@ -262,6 +265,8 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement,
     payload was last seen, or downwind; where the search cannot move, the
     same circle is flown again, as often as `max_surveys` allows.
     """
+    if self._find_again(time_s):
+      return
     centre = self.search_centre_xy_m
     if reason == 'payload_not_found' and self._search_further(time_s) and (
         self.avoidance.near_seen(self.search_centre_xy_m,
@@ -307,12 +312,15 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement,
       # Settled over it: judge it by frames taken from here only.
       self._look_started_s = time_s
       self.beliefs.payload_track.reset()
+    if self._follow_payload(time_s):
+      return
     estimate = self.beliefs.known_payload()
     if estimate is None:
       if time_s - self._look_started_s > self._p.alignment_max_wait_s:
         self._look_at_payload_again(time_s)
       return  # Keep hovering until the camera has seen it from here.
     self.payload = estimate
+    self._followed_xy_m = None
     passage = None if self._through else self.beliefs.passage_guess()
     if estimate.width_m > self._p.max_payload_width_m:
       self._abort(time_s, 'payload_too_large_for_cage')

@@ -53,6 +53,36 @@ class PlannerParameters:
   min_wind_accel_m_s2: float = 0.3
   # The time constant (s) of the mean over which the wind is judged.
   wind_mean_time_s: float = 5.0
+  # A payload that moves (rolled by the wind, pushed by a member) is
+  # followed: its own frames of the last `motion_window_s` (the down camera
+  # gives 2.5 a second; at least `motion_min_frames` of them over
+  # `motion_min_span_s`) fit its velocity. Faster than
+  # `payload_moving_speed_m_s` (about three sigmas of that fit, from 1 cm
+  # frames over a second) it is not descended on: the vehicle moves over
+  # where it will be `follow_lead_s` later, or waits over it, until it
+  # stops; at rest but farther than `follow_distance_m` from below the
+  # vehicle, it is aligned over again. At most `max_follows` such moves.
+  motion_window_s: float = 2.0
+  motion_min_frames: int = 3
+  motion_min_span_s: float = 0.7
+  payload_moving_speed_m_s: float = 0.03
+  follow_lead_s: float = 1.5
+  max_follow_lead_m: float = 0.5
+  follow_distance_m: float = 0.15
+  follow_wait_s: float = 3.0
+  max_follows: int = 12
+  # Lost from view (no frame of it within `motion_window_s`), or not found
+  # by a circle: a survey from `survey_height_m`, where the down camera
+  # (70 deg by 86 deg) sees 1.7 m by 2.3 m to each side, over where it was
+  # going; what is found there must match the payload's size (within
+  # `survey_width_tolerance_frac`) and shape as it was seen before.
+  # `survey_look_s` of frames at most, `max_payload_surveys` surveys. Over
+  # where it was, the alignment waits `lost_after_s` for a frame first.
+  lost_after_s: float = 1.5
+  survey_height_m: float = 2.5
+  survey_look_s: float = 2.5
+  survey_width_tolerance_frac: float = 0.35
+  max_payload_surveys: int = 2
   # A step: the move there and the circle's first frames (2 s); then, over
   # the payload found, aligning and going down to it.
   search_step_s: float = 5.0

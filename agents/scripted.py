@@ -93,6 +93,7 @@ class ScriptedAgent:
     self.morph_command_rad = 0.0
     self.payload_mass_estimate_kg = None
     self._integral_before_grasp = None
+    self._grasp_touched = False  # A pad has touched since the grasp began.
 
   # -- What the runner may log ---------------------------------------------
 
@@ -207,14 +208,22 @@ class ScriptedAgent:
 
     A carried payload is part of the vehicle; the floor, or a payload being
     grasped, lifted off the floor or set down (released, or put back before
-    a landing), is not.
+    a landing), is not. A grasp is in the air until its first pad touches:
+    up to then the wind's feed-forward and the gust-stiffened hold go on
+    (held from the descent's end, the hub strayed 4-5 cm in the second
+    before the tips met a realistic sphere, and the grasp failed).
     """
-    if self.planner.phase in ('grasp', 'lift', 'release', 'landing'):
+    threshold = self.planner.grasp.parameters.contact_threshold_n
+    touching = bool(np.max(tip_forces) > threshold)
+    if self.planner.phase == 'grasp':
+      self._grasp_touched = self._grasp_touched or touching
+      return not self._grasp_touched
+    self._grasp_touched = False
+    if self.planner.phase in ('lift', 'release', 'landing'):
       return False
     if self.planner.grasp.status == 'holding':
       return True
-    threshold = self.planner.grasp.parameters.contact_threshold_n
-    return bool(np.max(tip_forces) <= threshold)
+    return not touching
 
   def _handle_load_change(self, phase_before, grasp_before, tip_forces):
     """Keeps the altitude loop from leaping when the payload is let go.
@@ -283,7 +292,8 @@ class ScriptedAgent:
           payload = perception_payload.detect_payload(
               image, depth, camera, position, quaternion,
               self.planner.payload_search_xy_m,
-              image_noise_levels=sheet.camera_noise_sigma_levels, **noise)
+              image_noise_levels=sheet.camera_noise_sigma_levels,
+              like=self.planner.payload_like, **noise)
     if self.planner.wants_obstacle_frames():
       image = obs[_OBS + 'front_camera']
       if self._is_new_frame(image, '_last_front_frame'):

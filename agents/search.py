@@ -20,8 +20,16 @@ the wall: such payloads end in the refusal.
 
 The payload is then the object nearest the search centre, as it was the
 one nearest the nominal pickup. A distractor lying nearer the new centre
-than the payload would be taken for it: neither the object's size nor its
-motion is used yet to tell them apart.
+than the payload would be taken for it.
+
+A payload seen moving is followed (`_follow_payload`): its own frames of
+the last seconds fit its velocity; a rolling payload is not descended on,
+the vehicle moves over where it will be, or waits over it, until it stops.
+One lost from view (or one a circle did not find) is looked for by a
+survey from higher up (`survey_for_payload`, which the relay may call
+too), over where it was going: there the down camera sees the pickup side
+of the hall, and only an object of the payload's size and shape, as seen
+before, is taken for it.
 """
 
 import numpy as np
@@ -34,6 +42,16 @@ class PayloadSearch:
     self.search_steps = 0
     self._wind_accel_xy_m_s2 = np.zeros(2)
     self._last_seen_xy_m = None
+    self._sightings = []  # (time_s, x_m, y_m) of the payload's own frames.
+    self._last_sighting = None  # The newest of them, however old.
+    self._last_velocity_xy_m_s = np.zeros(2)
+    self._seen_like = None  # (width_m, shape) of the last frame of it.
+    self._followed_xy_m = None  # Where a follow or survey looks for it.
+    self._follows = 0
+    self.payload_surveys = 0
+    self._survey_s = None  # When the last survey began.
+    self.surveying = False
+    self._waiting_over_s = None
 
   def observe_disturbance(self, external_accel_m_s2, dt_s):
     """The estimator's external acceleration, free of contact (m/s^2).
@@ -47,10 +65,170 @@ class PayloadSearch:
     self._wind_accel_xy_m_s2 += weight * (
         np.asarray(external_accel_m_s2, float)[:2] - self._wind_accel_xy_m_s2)
 
-  def _note_seen(self, payload_estimate):
-    """Remembers where an object was last wholly seen while scouting."""
-    if payload_estimate is not None and self.phase == 'scouting':
-      self._last_seen_xy_m = np.asarray(payload_estimate.position_xy_m, float)
+  def _note_seen(self, payload_estimate, time_s):
+    """Remembers where the payload was seen while scouting and aligning."""
+    if payload_estimate is None or self.phase not in ('scouting',
+                                                      'alignment'):
+      return
+    xy = np.asarray(payload_estimate.position_xy_m, float)
+    if self.phase == 'scouting':
+      self._last_seen_xy_m = xy
+    self._last_sighting = (time_s, xy)
+    self._sightings.append((time_s, *xy))
+    self._sightings = [s for s in self._sightings
+                       if time_s - s[0] <= self._p.motion_window_s]
+    if not self.surveying:
+      self._seen_like = (payload_estimate.width_m, payload_estimate.shape)
+
+  def _followed_search_xy(self):
+    """Where a follow or a survey looks for the payload (None: neither):
+    its newest frame, or where the follow went."""
+    if self._followed_xy_m is None:
+      return None
+    if self._sightings:
+      return np.array(self._sightings[-1][1:])
+    return self._followed_xy_m
+
+  @property
+  def payload_like(self):
+    """(width_m, shape) that an object must match to be the payload, and
+    the width's tolerance (a fraction); None: any object will do.
+
+    Only while surveying: from up there distractors come into view.
+    """
+    like = (None if self.payload is None
+            else (self.payload.width_m, self.payload.shape))
+    like = like or self._seen_like
+    if not self.surveying or like is None:
+      return None
+    return (*like, self._p.survey_width_tolerance_frac)
+
+  def payload_motion(self, time_s):
+    """Where the payload is (x, y; m) and its velocity (m/s), from its own
+    frames of the last `motion_window_s`.
+
+    (None, None) without such a frame; the velocity is None from too few
+    frames or too short a span to fit it.
+    """
+    p = self._p
+    recent = np.array([s for s in self._sightings
+                       if time_s - s[0] <= p.motion_window_s]).reshape(-1, 3)
+    if not len(recent):
+      return None, None
+    times = recent[:, 0] - recent[-1, 0]
+    if (len(recent) < p.motion_min_frames
+        or -times[0] < p.motion_min_span_s):
+      return recent[-1, 1:], None
+    slope, intercept = np.polyfit(times, recent[:, 1:], 1)
+    self._last_velocity_xy_m_s = slope
+    return intercept, slope
+
+  def _follow_payload(self, time_s):
+    """Settled in the alignment: follows a payload that moves or lies away.
+
+    Rolling, it is not descended on: the vehicle moves over where it will
+    be, or waits over it until it stops; at rest away from below, it moves
+    over it. Lost from view, a survey; from the survey, down over what it
+    found. Returns whether it took the step over (no descent, no look).
+    """
+    p = self._p
+    xy, velocity = self.payload_motion(time_s)
+    if xy is None:
+      return self._find_again(time_s)
+    moving = (velocity is not None
+              and np.linalg.norm(velocity) > p.payload_moving_speed_m_s)
+    ahead = xy
+    if moving:
+      lead = velocity * p.follow_lead_s
+      ahead = xy + lead * min(1.0, p.max_follow_lead_m / np.linalg.norm(lead))
+    here = self._end_state().position
+    if not self.surveying and np.linalg.norm(ahead - here[:2]) < (
+        p.follow_distance_m):
+      if not moving:
+        self._waiting_over_s = None
+        return False
+      if self._waiting_over_s is None:
+        self._waiting_over_s = time_s
+      if time_s - self._waiting_over_s < p.follow_wait_s:
+        return True
+    return self._move_over(time_s, ahead, p.alignment_height_m)
+
+  def _move_over(self, time_s, xy_m, height_m):
+    """Into the alignment again, over `xy_m` at `height_m`, if a move is
+    left and fits in the time limit; returns whether it went."""
+    p = self._p
+    if (self._follows >= p.max_follows
+        or not self._search_time_allows(time_s, 0.0)):
+      return False
+    self._follows += 1
+    self._waiting_over_s = None
+    self.surveying = height_m > p.alignment_height_m
+    xy = self._clamp_to_hall(xy_m) if self.surveying else np.asarray(
+        xy_m, float)
+    self._followed_xy_m = xy
+    start = (self._segment.sample(time_s) if self.phase == 'scouting'
+             else self._end_state())
+    self._keep_clear_of_barrier(time_s, max(start.position[0], xy[0]))
+    self._look_started_s = None
+    self._enter('alignment', time_s, self._move(
+        start, np.array([*xy, height_m]), time_s))
+    return True
+
+  def survey_for_payload(self, time_s, around_xy_m):
+    """Looks for the payload from the survey height over `around_xy_m`.
+
+    The alignment takes it from there: down over an object of the
+    payload's size and shape (as seen before) found within the view, then
+    the descent; nothing found, a circle or the refusal. Returns whether
+    the survey was begun (one is left and fits in the time limit).
+    """
+    p = self._p
+    if (self.payload_surveys >= p.max_payload_surveys or self._through
+        or not self._search_time_allows(time_s, p.search_step_s)):
+      return False
+    self.payload_surveys += 1
+    self._survey_s = time_s
+    self._sightings = []
+    return self._move_over(time_s, around_xy_m, p.survey_height_m)
+
+  def _find_again(self, time_s):
+    """A payload not seen lately: down over where a survey found it, or a
+    survey over where it was going (or the search centre, if it was never
+    seen). Returns whether it did either."""
+    p = self._p
+    if self.surveying:
+      if time_s - self._look_started_s < p.survey_look_s:
+        return True  # Still looking from up there.
+      self.surveying = False  # Nothing like it in view: circle, or refuse.
+      self._survey_again_or_abort(time_s, 'payload_not_found')
+      return True
+    if (self.phase == 'alignment'
+        and time_s - self._look_started_s < p.lost_after_s):
+      return False  # Frames may yet come from here.
+    if self.payload_surveys and (self._last_sighting is None or
+                                  self._last_sighting[0] < self._survey_s):
+      return False  # Not seen since the last survey: no better guess.
+    if self._last_sighting is None:
+      around = self.search_centre_xy_m
+    else:
+      seen_s, seen_xy = self._last_sighting
+      drift = self._last_velocity_xy_m_s * min(time_s - seen_s,
+                                               p.motion_window_s)
+      around = seen_xy + drift
+    return self.survey_for_payload(time_s, around)
+
+  def _leave_circle_to_follow(self, time_s):
+    """Leaves the scouting circle for a payload seen rolling (whose frames
+    will not agree), or seen but not localized when the circle ends;
+    returns whether it did."""
+    xy, velocity = self.payload_motion(time_s)
+    if xy is None:
+      return False
+    if velocity is None or np.linalg.norm(velocity) <= (
+        self._p.payload_moving_speed_m_s):
+      if self._segment.turns(time_s) <= self._p.scouting_max_turns:
+        return False
+    return self._move_over(time_s, xy, self._p.alignment_height_m)
 
   def _next_search_centre(self):
     """Where the next circle goes, or None if there is nowhere to look.
@@ -102,8 +280,10 @@ class PayloadSearch:
     return self._time_allows(time_s, needed_s + rest_s)
 
   def _searching_too_long(self, time_s):
-    """A search circle past the time that the rest of the mission needs."""
-    return self.search_steps > 0 and not self._search_time_allows(time_s, 0.0)
+    """A search circle (after a step or a survey) past the time that the
+    rest of the mission needs."""
+    return (self.search_steps > 0 or self.payload_surveys > 0) and (
+        not self._search_time_allows(time_s, 0.0))
 
   def _search_further(self, time_s):
     """Moves the search a step, if one is left and fits in the time limit.

@@ -86,14 +86,103 @@ def test_the_search_is_bounded_by_the_hall_and_ends_in_a_safe_landing(
 
 
 def test_a_search_stops_when_the_mission_would_no_longer_fit(calibration):
-  """A step is taken while it fits in the time limit; its circle ends as
-  soon as the grasp and the rest of the mission would not."""
+  """A survey or a step is taken while it fits in the time limit; the
+  search ends as soon as the grasp and the rest of the mission would not."""
   p = planner_lib.PlannerParameters()
   brief = dataclasses.replace(BRIEF, time_limit_s=55.0)
   planner, phases, _ = _fly_in_wind(calibration, None, (0.0, 0.6, 0.0),
                                     brief=brief)
   rest_s = p.align_and_descend_s + p.grasp_to_exit_s
-  assert 1 <= planner.search_steps < p.max_search_steps
+  assert planner.payload_surveys == 1
+  assert planner.search_steps < p.max_search_steps
   assert planner.abort_reason == 'payload_not_found'
   assert planner.abort_time_s <= brief.time_limit_s - rest_s + DT_S
   assert phases[-2:] == ['landing', 'landed']
+
+
+def _fly_over_moving(calibration, payload_at, view_per_height=0.7):
+  """Steps the planner (no wind) over a payload at `payload_at(t, phase)`
+  (x, y), seen every 0.4 s when within `view_per_height` times the
+  vehicle's height of it, until the descent or the end."""
+  planner = planner_lib.MissionPlanner(calibration)
+  planner.start(0.0, np.array([0.0, 0.0, 0.565]), BRIEF)
+  for step in range(int(BRIEF.time_limit_s / DT_S)):
+    t = step * DT_S
+    here = planner.reference(t).position
+    xy = np.asarray(payload_at(t, planner.phase), float)
+    payload = None
+    if (step % 20 == 0 and planner.wants_down_camera()
+        and np.linalg.norm(here[:2] - xy) < view_per_height * here[2]):
+      payload = PayloadEstimate(
+          position_xy_m=xy, width_m=0.18, length_m=0.27, height_m=0.18,
+          shape='cylinder', yaw_rad=0.0, pixel_area=300.0,
+          position_sigma_m=0.003, width_sigma_m=0.003)
+    passage = PASSAGE if planner.wants_front_camera() else None
+    planner.step(t, payload, passage, np.zeros(4))
+    if planner.phase == 'descent' or planner.done:
+      return planner, t
+  return planner, t
+
+
+def test_a_rolling_payload_is_followed_and_gone_down_to_once_it_stops(
+    calibration):
+  """Rolling at 0.15 m/s from 11 s to 17 s (0.9 m), it is not descended on
+  while it rolls; the descent goes to where it stopped."""
+  stop_xy = np.array([2.0, 0.9])
+  def payload_at(t, phase):
+    del phase
+    return np.array([2.0, 0.15 * float(np.clip(t - 11.0, 0.0, 6.0))])
+  planner, descent_s = _fly_over_moving(calibration, payload_at)
+  assert planner.phase == 'descent'
+  assert descent_s > 17.0
+  np.testing.assert_allclose(planner.payload.position_xy_m, stop_xy,
+                             atol=1e-6)
+  goal = planner.reference(descent_s + 10.0).position
+  np.testing.assert_allclose(goal[:2], stop_xy, atol=1e-6)
+
+
+def test_a_payload_lost_from_view_is_found_by_a_survey_from_higher(
+    calibration):
+  """Pushed 1.5 m aside as the alignment starts, out of the view from the
+  alignment height but within the survey's."""
+  moved = {'at': None}
+  def payload_at(t, phase):
+    if moved['at'] is None and phase == 'alignment':
+      moved['at'] = t
+    return np.array([2.0, 0.0 if moved['at'] is None else 1.5])
+  planner, _ = _fly_over_moving(calibration, payload_at)
+  assert planner.payload_surveys == 1
+  assert planner.phase == 'descent'
+  np.testing.assert_allclose(planner.payload.position_xy_m, (2.0, 1.5),
+                             atol=1e-6)
+
+
+def test_a_payload_never_seen_again_ends_in_a_refusal_with_a_landing(
+    calibration):
+  """Gone for good (beyond every view): the surveys and circles are bounded
+  and the planner refuses with a safe landing in time."""
+  def payload_at(t, phase):
+    return np.array([2.0, 0.0]) if phase in ('approach', 'scouting') and (
+        t < 10.0) else np.array([2.0, 9.0])
+  planner, _ = _fly_over_moving(calibration, payload_at)
+  p = planner.parameters
+  assert planner.payload_surveys <= p.max_payload_surveys
+  assert planner.abort_reason in ('payload_not_found', 'payload_not_localized')
+  assert planner.phase == 'landed'
+
+
+def test_from_the_survey_only_an_object_like_the_payload_is_taken():
+  from agents import perception_payload
+  def thing(x, width, shape):
+    return PayloadEstimate(position_xy_m=np.array([x, 0.0]), width_m=width,
+                           length_m=width, height_m=width, shape=shape,
+                           yaw_rad=0.0, pixel_area=50.0)
+  payload = thing(1.0, 0.18, 'cylinder')
+  objects = [thing(0.1, 0.14, 'sphere'), thing(0.2, 0.08, 'cylinder'),
+             payload]
+  cut = np.array([[0.05, 0.0]])
+  assert perception_payload.nearest_object(objects, cut, (0.0, 0.0)) is None
+  assert perception_payload.nearest_object(
+      objects, cut, (0.0, 0.0), like=(0.2, 'cylinder', 0.35)) is payload
+  assert perception_payload.nearest_object(
+      objects, cut, (0.0, 0.0), like=(0.4, 'cylinder', 0.35)) is None
