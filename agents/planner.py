@@ -153,6 +153,8 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement,
     return self._segment.sample(time_s)
 
   def wants_down_camera(self):
+    if self.phase == 'descent':  # Watching the payload stay put (`search`).
+      return not (self._through or self._placing_again)
     return self.phase in ('approach', 'scouting', 'alignment', 'settle') or (
         self.phase == 'release' and (self._looking_for_marker
                                      or self.wants_placement_frames()))
@@ -359,6 +361,8 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement,
 
   def _step_descent(self, time_s, tip_forces_n):
     del tip_forces_n
+    if self._payload_moved_off(time_s):
+      return
     if self._finished(time_s, settle_s=0.3):
       self.grasp_attempts += 1
       self.grasp.begin(time_s, self.payload.width_m)

@@ -1,35 +1,35 @@
-"""Looking for a payload that is not where the brief says.
+"""Looking for a payload that is not where the brief says, or that moves.
 
-Round payloads roll in the wind before the vehicle reaches them. When a
-scouting circle ends without the payload known, the next circle is centred
-where it was last seen moving, or else a step further downwind (the
-estimator's external force, averaged over the circles, names the wind's
-direction), within the hall and short of the barrier. The steps are
-bounded in number and each must fit in the brief's time limit; past them
-the planner refuses (`payload_not_found`) with a safe landing.
+Round payloads roll in the wind, before the vehicle reaches them or under
+it. The payload's own frames of the last seconds (`payload_motion`) fit
+its velocity, and:
+  - a payload seen rolling is not descended on (`_follow_payload`): the
+    vehicle moves over where it will be, or waits over it, until it
+    stops; a descent already begun is broken off (`_payload_moved_off`);
+  - one lost from view, or one a scouting circle did not find, is looked
+    for by a survey from higher up (`survey_for_payload`, which the relay
+    may call too), over where it was going: from 2.5 m the down camera
+    sees the pickup side of the hall, distractors too, and only an object
+    of the payload's size (and shape, once accepted) is taken for it;
+  - where the survey finds nothing, the next circle is centred a step
+    further downwind (the estimator's external force, averaged over the
+    circles, names the wind's direction), within the hall and short of
+    the barrier.
+Every move is bounded in number and must fit in the brief's time limit;
+past them the planner refuses (`payload_not_found`) with a safe landing.
 
-Where it stays short: in the realistic sweep's seven `payload_not_found`
-trials (at 877e8e3, replayed against the simulator's truth in a scratch
-script) the cylinders rolled across their axis, not down the wind, at
-0.1 to 0.45 m/s, from before the vehicle came or from a gust during the
-descent; five stopped against a side wall (|y| 2.78-2.92 m), one against
-the barrier, one 1.7 m aside of where it had been seen. The circle's centre is kept within |y| <= 1.74 m
-(the wall less the circle's radius, the open reach and the margin), and
-over a payload at the wall the open members, reaching 0.66 m, would meet
-the wall: such payloads end in the refusal.
+Where it stays short: payloads the wind rolled against a side wall or the
+barrier (in the realistic sweep at c8ba0a0, replayed against the
+simulator's truth in a scratch script, five cylinders stopped at |y|
+2.78-2.92 m and one against the barrier) are cut by the wall's depth in
+the view and not taken; there the open members, reaching 0.66 m, could not
+get round them anyway, and the refusal is right. A cylinder that rolls for
+many seconds is followed until the grasp and the rest of the mission no
+longer fit (`no_time_to_grasp`).
 
-The payload is then the object nearest the search centre, as it was the
-one nearest the nominal pickup. A distractor lying nearer the new centre
-than the payload would be taken for it.
-
-A payload seen moving is followed (`_follow_payload`): its own frames of
-the last seconds fit its velocity; a rolling payload is not descended on,
-the vehicle moves over where it will be, or waits over it, until it stops.
-One lost from view (or one a circle did not find) is looked for by a
-survey from higher up (`survey_for_payload`, which the relay may call
-too), over where it was going: there the down camera sees the pickup side
-of the hall, and only an object of the payload's size and shape, as seen
-before, is taken for it.
+Until a payload has moved, it is the object nearest the search centre, as
+it was the one nearest the nominal pickup: a distractor lying nearer the
+centre than the payload would be taken for it.
 """
 
 import numpy as np
@@ -45,7 +45,7 @@ class PayloadSearch:
     self._sightings = []  # (time_s, x_m, y_m) of the payload's own frames.
     self._last_sighting = None  # The newest of them, however old.
     self._last_velocity_xy_m_s = np.zeros(2)
-    self._seen_like = None  # (width_m, shape) of the last frame of it.
+    self._seen_like = None  # (width_m, shape) of the first frame of it.
     self._followed_xy_m = None  # Where a follow or survey looks for it.
     self._follows = 0
     self.payload_surveys = 0
@@ -68,7 +68,7 @@ class PayloadSearch:
   def _note_seen(self, payload_estimate, time_s):
     """Remembers where the payload was seen while scouting and aligning."""
     if payload_estimate is None or self.phase not in ('scouting',
-                                                      'alignment'):
+                                                      'alignment', 'descent'):
       return
     xy = np.asarray(payload_estimate.position_xy_m, float)
     if self.phase == 'scouting':
@@ -77,8 +77,9 @@ class PayloadSearch:
     self._sightings.append((time_s, *xy))
     self._sightings = [s for s in self._sightings
                        if time_s - s[0] <= self._p.motion_window_s]
-    if not self.surveying:
-      self._seen_like = (payload_estimate.width_m, payload_estimate.shape)
+    if self._seen_like is None:  # The first sight: nearest the pickup;
+      # one frame's shape may be wrong, its size is near enough.
+      self._seen_like = (payload_estimate.width_m, None)
 
   def _followed_search_xy(self):
     """Where a follow or a survey looks for the payload (None: neither):
@@ -94,12 +95,15 @@ class PayloadSearch:
     """(width_m, shape) that an object must match to be the payload, and
     the width's tolerance (a fraction); None: any object will do.
 
-    Only while surveying: from up there distractors come into view.
+    Only while a payload that moved is followed or surveyed for: away from
+    the pickup distractors come into view, nearer than the payload. It is
+    the payload as last accepted, or as first seen (the object nearest the
+    nominal pickup).
     """
     like = (None if self.payload is None
             else (self.payload.width_m, self.payload.shape))
     like = like or self._seen_like
-    if not self.surveying or like is None:
+    if self._followed_xy_m is None or like is None:
       return None
     return (*like, self._p.survey_width_tolerance_frac)
 
@@ -135,12 +139,7 @@ class PayloadSearch:
     xy, velocity = self.payload_motion(time_s)
     if xy is None:
       return self._find_again(time_s)
-    moving = (velocity is not None
-              and np.linalg.norm(velocity) > p.payload_moving_speed_m_s)
-    ahead = xy
-    if moving:
-      lead = velocity * p.follow_lead_s
-      ahead = xy + lead * min(1.0, p.max_follow_lead_m / np.linalg.norm(lead))
+    ahead, moving = self._ahead(xy, velocity)
     here = self._end_state().position
     if not self.surveying and np.linalg.norm(ahead - here[:2]) < (
         p.follow_distance_m):
@@ -152,6 +151,17 @@ class PayloadSearch:
       if time_s - self._waiting_over_s < p.follow_wait_s:
         return True
     return self._move_over(time_s, ahead, p.alignment_height_m)
+
+  def _ahead(self, xy, velocity):
+    """Where a payload at `xy` moving at `velocity` will be when the
+    vehicle is over it, and whether it moves at all."""
+    p = self._p
+    if velocity is None or np.linalg.norm(velocity) <= (
+        p.payload_moving_speed_m_s):
+      return xy, False
+    lead = velocity * p.follow_lead_s
+    return xy + lead * min(1.0, p.max_follow_lead_m
+                           / np.linalg.norm(lead)), True
 
   def _move_over(self, time_s, xy_m, height_m):
     """Into the alignment again, over `xy_m` at `height_m`, if a move is
@@ -166,8 +176,8 @@ class PayloadSearch:
     xy = self._clamp_to_hall(xy_m) if self.surveying else np.asarray(
         xy_m, float)
     self._followed_xy_m = xy
-    start = (self._segment.sample(time_s) if self.phase == 'scouting'
-             else self._end_state())
+    start = (self._segment.sample(time_s)
+             if self.phase in ('scouting', 'descent') else self._end_state())
     self._keep_clear_of_barrier(time_s, max(start.position[0], xy[0]))
     self._look_started_s = None
     self._enter('alignment', time_s, self._move(
@@ -216,6 +226,24 @@ class PayloadSearch:
                                                p.motion_window_s)
       around = seen_xy + drift
     return self.survey_for_payload(time_s, around)
+
+  def _payload_moved_off(self, time_s):
+    """Breaks off a descent on a payload seen rolling, or seen lying away
+    from below by more than `follow_distance_m`: back up to the alignment
+    height over where it will be. Returns whether it did (bounded as every
+    follow is; not when placing again, where the camera is not watching).
+    """
+    p = self._p
+    if self._through or self._placing_again:
+      return False
+    xy, velocity = self.payload_motion(time_s)
+    if xy is None:
+      return False
+    goal = self._end_state().position[:2] - self.aim_correction_xy_m
+    ahead, moving = self._ahead(xy, velocity)
+    if not moving and np.linalg.norm(xy - goal) < p.follow_distance_m:
+      return False
+    return self._move_over(time_s, ahead, p.alignment_height_m)
 
   def _leave_circle_to_follow(self, time_s):
     """Leaves the scouting circle for a payload seen rolling (whose frames

@@ -100,10 +100,11 @@ def test_a_search_stops_when_the_mission_would_no_longer_fit(calibration):
   assert phases[-2:] == ['landing', 'landed']
 
 
-def _fly_over_moving(calibration, payload_at, view_per_height=0.7):
+def _fly_over_moving(calibration, payload_at, view_per_height=0.7,
+                     until_phase='descent'):
   """Steps the planner (no wind) over a payload at `payload_at(t, phase)`
   (x, y), seen every 0.4 s when within `view_per_height` times the
-  vehicle's height of it, until the descent or the end."""
+  vehicle's height of it, until `until_phase` or the end."""
   planner = planner_lib.MissionPlanner(calibration)
   planner.start(0.0, np.array([0.0, 0.0, 0.565]), BRIEF)
   for step in range(int(BRIEF.time_limit_s / DT_S)):
@@ -119,7 +120,7 @@ def _fly_over_moving(calibration, payload_at, view_per_height=0.7):
           position_sigma_m=0.003, width_sigma_m=0.003)
     passage = PASSAGE if planner.wants_front_camera() else None
     planner.step(t, payload, passage, np.zeros(4))
-    if planner.phase == 'descent' or planner.done:
+    if planner.phase == until_phase or planner.done:
       return planner, t
   return planner, t
 
@@ -186,3 +187,23 @@ def test_from_the_survey_only_an_object_like_the_payload_is_taken():
       objects, cut, (0.0, 0.0), like=(0.2, 'cylinder', 0.35)) is payload
   assert perception_payload.nearest_object(
       objects, cut, (0.0, 0.0), like=(0.4, 'cylinder', 0.35)) is None
+
+
+def test_a_descent_is_broken_off_when_the_payload_rolls_away_under_it(
+    calibration):
+  """Still until the first descent begins, then rolling 0.45 m: the cage
+  does not close on the old spot; it goes down again where it stopped."""
+  rolled = {'at': None}
+  def payload_at(t, phase):
+    if rolled['at'] is None and phase == 'descent':
+      rolled['at'] = t
+    start = np.inf if rolled['at'] is None else rolled['at']
+    return np.array([2.0, 0.15 * float(np.clip(t - start, 0.0, 3.0))])
+  planner, grasp_s = _fly_over_moving(calibration, payload_at,
+                                      until_phase='grasp')
+  assert planner.phase == 'grasp'
+  assert grasp_s > rolled['at'] + 3.0
+  np.testing.assert_allclose(planner.payload.position_xy_m, (2.0, 0.45),
+                             atol=1e-6)
+  np.testing.assert_allclose(planner.reference(grasp_s).position[:2],
+                             (2.0, 0.45), atol=1e-6)
