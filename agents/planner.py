@@ -333,6 +333,9 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement,
     if not self._open_for_descent(time_s, estimate):
       self._abort(time_s, 'payload_too_close_to_barrier')
       return
+    if self._too_close_to_wall(estimate.position_xy_m):
+      self._abort(time_s, 'payload_too_close_to_wall')
+      return
     # A long look (a payload that rolled on) can leave too little time for
     # the grasp and the rest of the mission: refused while it can land.
     if not self._placing_again and not self._time_for_another_grasp(

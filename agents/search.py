@@ -173,8 +173,7 @@ class PayloadSearch:
     self._follows += 1
     self._waiting_over_s = None
     self.surveying = height_m > p.alignment_height_m
-    xy = self._clamp_to_hall(xy_m) if self.surveying else np.asarray(
-        xy_m, float)
+    xy = self._clamp_to_hall(xy_m, circle=self.surveying)
     self._followed_xy_m = xy
     start = (self._segment.sample(time_s)
              if self.phase in ('scouting', 'descent') else self._end_state())
@@ -281,18 +280,27 @@ class PayloadSearch:
       return None  # Against a wall or the barrier: nowhere new to look.
     return goal
 
-  def _clamp_to_hall(self, xy_m):
-    """Keeps the circle inside the hall and short of the barrier, the open
-    members clear of both."""
+  def _too_close_to_wall(self, xy_m):
+    """Whether the open members over `xy_m` would come nearer a side or the
+    west wall than the margin: a payload rolled there is refused, as no
+    cage closes round it against the wall."""
+    clamped = self._clamp_to_hall(xy_m, circle=False)
+    return bool(np.linalg.norm(clamped - np.asarray(xy_m, float)) > 1e-9)
+
+  def _clamp_to_hall(self, xy_m, circle=True):
+    """Keeps the circle (or, `circle` False, the hub) inside the hall, the
+    open members clear of its walls; a circle also short of the barrier
+    (near it the alignment closes the members part way instead)."""
     p = self._p
     reach = self._calibration.reach_at(
         self.grasp.open_fraction * self._calibration.theta_max_rad)
-    clear_of_walls = p.scouting_radius_m + reach + p.search_wall_margin_m
+    clear_of_walls = reach + p.search_wall_margin_m + (
+        p.scouting_radius_m if circle else 0.0)
     x_hi = np.inf
     passage = self.beliefs.passage_guess()
     entrances = ([passage.entrance_x_m] if passage is not None
                  else list(self._brief.barrier_entrances_x_m))
-    if entrances:
+    if entrances and circle:
       x_hi = (min(entrances) - p.barrier_clearance_m - reach
               - p.min_scouting_radius_m)
     x = float(np.clip(xy_m[0], p.hall_west_x_m + clear_of_walls, x_hi))
@@ -308,10 +316,11 @@ class PayloadSearch:
     return self._time_allows(time_s, needed_s + rest_s)
 
   def _searching_too_long(self, time_s):
-    """A search circle (after a step or a survey) past the time that the
-    rest of the mission needs."""
-    return (self.search_steps > 0 or self.payload_surveys > 0) and (
-        not self._search_time_allows(time_s, 0.0))
+    """A search circle (after a step, a survey, a follow or another
+    circle) past the time that the rest of the mission needs."""
+    again = (self.search_steps or self.payload_surveys or self._follows
+             or self._surveys)
+    return bool(again) and not self._search_time_allows(time_s, 0.0)
 
   def _search_further(self, time_s):
     """Moves the search a step, if one is left and fits in the time limit.

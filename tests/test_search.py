@@ -101,10 +101,12 @@ def test_a_search_stops_when_the_mission_would_no_longer_fit(calibration):
 
 
 def _fly_over_moving(calibration, payload_at, view_per_height=0.7,
-                     until_phase='descent'):
+                     until_phase='descent', references=None):
   """Steps the planner (no wind) over a payload at `payload_at(t, phase)`
   (x, y), seen every 0.4 s when within `view_per_height` times the
-  vehicle's height of it, until `until_phase` or the end."""
+  vehicle's height of it, until `until_phase` or the end; the reference
+  positions go to `references` (a list)."""
+  references = [] if references is None else references
   planner = planner_lib.MissionPlanner(calibration)
   planner.start(0.0, np.array([0.0, 0.0, 0.565]), BRIEF)
   for step in range(int(BRIEF.time_limit_s / DT_S)):
@@ -120,8 +122,9 @@ def _fly_over_moving(calibration, payload_at, view_per_height=0.7,
           position_sigma_m=0.003, width_sigma_m=0.003)
     passage = PASSAGE if planner.wants_front_camera() else None
     planner.step(t, payload, passage, np.zeros(4))
+    references.append(planner.reference(t).position)
     if planner.phase == until_phase or planner.done:
-      return planner, t
+      break
   return planner, t
 
 
@@ -207,3 +210,23 @@ def test_a_descent_is_broken_off_when_the_payload_rolls_away_under_it(
                              atol=1e-6)
   np.testing.assert_allclose(planner.reference(grasp_s).position[:2],
                              (2.0, 0.45), atol=1e-6)
+
+
+def test_a_payload_followed_to_a_side_wall_keeps_the_members_off_it(
+    calibration):
+  """Rolling at 0.3 m/s into the wall at y = -3 m (a realistic cylinder
+  did): the vehicle follows no nearer than its open reach allows, and the
+  mission ends in a refusal, landed, within the time limit."""
+  def payload_at(t, phase):
+    del phase
+    return np.array([2.0, -0.3 * float(np.clip(t - 11.0, 0.0, 9.2))])
+  references = []
+  planner, end_s = _fly_over_moving(calibration, payload_at,
+                                    until_phase='landed',
+                                    references=references)
+  p = planner.parameters
+  reach = calibration.reach_at(0.0)
+  assert np.max(np.abs(np.array(references)[:, 1])) <= (
+      p.hall_half_width_m - reach - p.search_wall_margin_m + 1e-6)
+  assert planner.phase == 'landed'
+  assert end_s < BRIEF.time_limit_s
