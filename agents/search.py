@@ -209,8 +209,12 @@ class PayloadSearch:
       if time_s - self._look_started_s < p.survey_look_s:
         return True  # Still looking from up there.
       self.surveying = False  # Nothing like it in view: circle, or refuse.
-      self._survey_again_or_abort(time_s, 'payload_not_found')
+      self._survey_again_or_abort(time_s, (
+          'payload_not_found' if self._last_sighting is None
+          else 'payload_not_localized'))
       return True
+    if self.payload_motion(time_s)[0] is not None:
+      return False  # In view, only not pinned down: no survey for that.
     if (self.phase == 'alignment'
         and time_s - self._look_started_s < p.lost_after_s):
       return False  # Frames may yet come from here.
@@ -246,16 +250,19 @@ class PayloadSearch:
 
   def _leave_circle_to_follow(self, time_s):
     """Leaves the scouting circle for a payload seen rolling (whose frames
-    will not agree), or seen but not localized when the circle ends;
-    returns whether it did."""
+    will not agree), or seen off the circle (at the view's edge) but not
+    localized when it ends; returns whether it did."""
+    p = self._p
     xy, velocity = self.payload_motion(time_s)
     if xy is None:
       return False
-    if velocity is None or np.linalg.norm(velocity) <= (
-        self._p.payload_moving_speed_m_s):
-      if self._segment.turns(time_s) <= self._p.scouting_max_turns:
+    if not self._ahead(xy, velocity)[1]:
+      off_circle = np.linalg.norm(xy - self.search_centre_xy_m) > (
+          self._scouting_radius_m + p.follow_distance_m)
+      if self._segment.turns(time_s) <= p.scouting_max_turns or not (
+          off_circle):
         return False
-    return self._move_over(time_s, xy, self._p.alignment_height_m)
+    return self._move_over(time_s, xy, p.alignment_height_m)
 
   def _next_search_centre(self):
     """Where the next circle goes, or None if there is nowhere to look.
