@@ -41,7 +41,6 @@ import itertools
 import math
 
 import numpy as np
-from numpy.linalg import _umath_linalg
 
 GRAVITY_M_S2 = 9.81
 _OBS = 'quadcopter/'
@@ -424,7 +423,7 @@ class StateEstimator:
     ph = p @ h.T
     innovation = h @ ph
     innovation += self._measurement_noise
-    gain = ph @ _inverse(innovation)
+    gain = ph @ np.linalg.inv(innovation)
     correction = gain @ residual
     p -= gain @ ph.T
     # Rounding must not make it lose its symmetry.
@@ -497,21 +496,6 @@ class FloorHeightBias:
 # -- Rotations (quaternions w, x, y, z; rotation vectors in radians) ----------
 # These unpack to Python floats first: on 3- and 4-vectors, numpy's scalar
 # arithmetic costs more than the arithmetic.
-
-
-def _inverse(matrix):
-  """`np.linalg.inv` of a square float64 matrix: numpy's own LAPACK call
-  under the same error state (a singular matrix raises `LinAlgError`),
-  without the checks and conversions for other inputs, which cost as much
-  as inverting the filter's 12 x 12 innovation."""
-  with np.errstate(call=_raise_singular, invalid='call', over='ignore',
-                   divide='ignore', under='ignore'):
-    return _umath_linalg.inv(matrix, signature='d->d')
-
-
-def _raise_singular(error, flag):
-  del error, flag  # numpy's error callback arguments.
-  raise np.linalg.LinAlgError('Singular matrix')
 
 
 def _normalized(q):

@@ -360,10 +360,3 @@ class TestFloorHeightBias:
     assert abs(np.mean(raw_errors)) > 0.03
     assert abs(np.mean(errors)) < 0.3 * abs(np.mean(raw_errors))
 
-
-def test_inverse_is_numpys_bit_for_bit_and_refuses_a_singular_matrix():
-  a = np.random.RandomState(0).standard_normal((12, 12))
-  spd = a @ a.T + np.eye(12)
-  assert estimation._inverse(spd).tobytes() == np.linalg.inv(spd).tobytes()
-  with pytest.raises(np.linalg.LinAlgError):
-    estimation._inverse(np.zeros((12, 12)))
