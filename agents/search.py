@@ -66,9 +66,11 @@ class PayloadSearch:
         np.asarray(external_accel_m_s2, float)[:2] - self._wind_accel_xy_m_s2)
 
   def _note_seen(self, payload_estimate, time_s):
-    """Remembers where the payload was seen while scouting and aligning."""
-    if payload_estimate is None or self.phase not in ('scouting',
-                                                      'alignment', 'descent'):
+    """Remembers where the payload was seen on the approach, scouting,
+    aligning and going down to it (the approach's frames are often the
+    first: where a payload rolling from the start was going)."""
+    if payload_estimate is None or self.phase not in (
+        'approach', 'scouting', 'alignment', 'descent'):
       return
     xy = np.asarray(payload_estimate.position_xy_m, float)
     if self.phase == 'scouting':
