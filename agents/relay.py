@@ -25,6 +25,7 @@ import dataclasses
 
 import numpy as np
 
+from agents import pad_survey
 from agents import placement
 from agents import planner as planner_lib
 from agents import trajectory
@@ -286,25 +287,33 @@ class RelayAgent(ScriptedAgent):
     self._wind = HoverWind()
     self._legs = []
     self._briefs = ()
+    self._order = ()  # The payloads' indices, in the order of the legs.
     super().__init__(calibration, data_sheet, control_timestep_s, **kwargs)
+    # A planner to reset until the next start replaces it.
+    self._idle_planner = self.planner
 
   def reset(self):
-    if self._legs:  # A planner to reset until the next start replaces it.
-      self.planner = self._legs[0]
+    self.planner = getattr(self, '_idle_planner', self.planner)
     self._legs = []
     self._briefs = ()
+    self._order = ()
     self._wind = HoverWind()
     super().reset()
 
   @property
   def payload_index(self):
-    """The payload being delivered (during a return flight, the last one)."""
-    return max(0, len(self._legs) - 1)
+    """The payload being delivered (during a return flight, the last one;
+    during the survey, the first)."""
+    return self._order[len(self._legs) - 1] if self._legs else 0
 
   @property
   def leg_estimates(self):
-    """Each leg's beliefs so far, as `ScriptedAgent.estimates`, per payload."""
-    return [self._estimates_of(leg) for leg in self._legs]
+    """The beliefs so far of the leg of each payload, as `ScriptedAgent.
+    estimates`, per payload in the brief's order (empty: no leg yet)."""
+    by_payload = [{} for _ in self._briefs]
+    for k, leg in zip(self._order, self._legs):
+      by_payload[k] = self._estimates_of(leg)
+    return by_payload
 
   @property
   def done(self):
@@ -316,7 +325,14 @@ class RelayAgent(ScriptedAgent):
     self._briefs = briefs_from_observation(
         obs['mission_brief'], self._data_sheet.drop_zone_brief_error_m,
         barriers=obs.get('barrier_brief', ()), time_limit_s=self._time_limit_s)
-    self._start_leg(time_s, position, self._briefs[0])
+    if len(self._briefs) == 1:
+      self._order = (0,)
+      self._start_leg(time_s, position, self._briefs[0])
+      return
+    # Which payloads may roll off their pads decides the legs' order.
+    self.planner = pad_survey.PadSurvey(
+        self._calibration, self._planner_parameters, self._briefs, position,
+        time_s, self._wind)
 
   def _start_leg(self, time_s, position, brief):
     offsets = slot_offsets_m(len(self._briefs), self._relay.slot_spacing_m)
@@ -331,7 +347,10 @@ class RelayAgent(ScriptedAgent):
     time_s = float(np.asarray(
         timestep.observation['mission_time']).ravel()[0])
     planner = self.planner
-    if isinstance(planner, RelayLeg) and planner.phase == 'done' and len(
+    if isinstance(planner, pad_survey.PadSurvey) and planner.finished(time_s):
+      self._order = planner.order()
+      self._start_leg(time_s, planner.goal, self._briefs[self._order[0]])
+    elif isinstance(planner, RelayLeg) and planner.phase == 'done' and len(
         self._legs) < len(self._briefs):
       self.planner = ReturnFlight(planner, time_s, self._relay)
     elif isinstance(planner, ReturnFlight) and planner.finished(time_s):
@@ -340,7 +359,7 @@ class RelayAgent(ScriptedAgent):
 
   def _next_brief(self):
     """The next payload's brief, with the zone where the first leg found it."""
-    brief = self._briefs[len(self._legs)]
+    brief = self._briefs[self._order[len(self._legs)]]
     first = self._legs[0]
     if first.drop_source != 'marker':
       return brief
