@@ -7,16 +7,16 @@ rolling friction), and a sphere may; a box does not. Seen rolled away, to a
 side wall where no cage closes, it is lost. So the payloads that can roll
 go first and the boxes last: the down camera's shape estimate from a hover
 near each pad tells which is which (the brief gives only where the pads
-are). A pad whose shape is not told apart in the look keeps its place
-among those that may roll.
+are). A pad whose payload is not seen in the look has lost it to the wind
+already: that payload goes last.
 
 The survey takes off in place and hovers near each pad in turn, nearest
 first, at flight height, the members open as for the take-off. It looks
 from `back_off_m` short of the pad (towards the start, away from any
 barrier beyond), nearer than the scouting circle comes to the barrier.
 It stops as soon as the first leg is settled (`first_leg_known`): a
-cylinder seen, or every pad but one seen holding a box; the first leg then
-takes off from where the survey hovers.
+cylinder seen, or every pad but one seen holding a box or nothing; the
+first leg then takes off from where the survey hovers.
 """
 
 import collections
@@ -28,9 +28,13 @@ from agents import grasp as grasp_lib
 from agents import trajectory
 
 # Which payloads go first: the ones that roll most in the wind (a cylinder
-# across its axis), then the round ones, then a shape not told apart, boxes
-# last.
-SHAPE_RANK = {'cylinder': 0, 'sphere': 1, None: 1, 'box': 2}
+# across its axis), then the round ones and those not yet looked at, then
+# boxes. Last, a payload not seen on its pad: it has rolled away already,
+# and the search for it (`search`) is best left until the others lie in
+# the zone.
+SHAPE_RANK = {'cylinder': 0, 'sphere': 1, 'box': 2}
+NOT_LOOKED_AT_RANK = 1
+NOT_SEEN_RANK = 3
 
 
 @dataclasses.dataclass(frozen=True)
@@ -41,38 +45,47 @@ class SurveyParameters:
   # the start than the scouting circle's.
   back_off_m: float = 0.3
   # After arriving, a settle; then frames until this many agree on the
-  # shape (at 2.5 Hz, about a second), or this long at most.
+  # shape (at 2.5 Hz, about a second: in realistic trials three frames
+  # came in 0.7 s), or this long at most.
   settle_s: float = 0.3
   agreeing_frames: int = 3
-  max_look_s: float = 2.5
+  max_look_s: float = 2.0
   # A frame whose object lies farther than this from the pad is not the
   # pad's payload (nor one rolled a little off it).
   max_offset_m: float = 0.5
 
 
-def leg_order(shapes, looked=()):
-  """The order of the legs (indices into `shapes`) by `SHAPE_RANK`.
+def _rank(shapes, looked, k):
+  if k not in looked:
+    return NOT_LOOKED_AT_RANK
+  return NOT_SEEN_RANK if shapes[k] is None else SHAPE_RANK[shapes[k]]
 
-  Of pads ranked alike, those in `looked` (the pads looked at, in turn)
-  come first, the last looked at first (the vehicle is there); the others
-  keep the brief's order.
+
+def leg_order(shapes, looked=()):
+  """The order of the legs (indices into `shapes`, the shapes seen: None
+  where not seen or not looked at) by `SHAPE_RANK`.
+
+  `looked` are the pads looked at, in turn. Of pads ranked alike, those
+  looked at come first, the last looked at first (the vehicle is there);
+  the others keep the brief's order.
   """
   looked = list(looked)
   def key(k):
     turn = looked.index(k) if k in looked else None
-    return (SHAPE_RANK[shapes[k]], turn is None,
+    return (_rank(shapes, looked, k), turn is None,
             -turn if turn is not None else k)
   return tuple(sorted(range(len(shapes)), key=key))
 
 
 def first_leg_known(shapes, looked):
   """Whether the pads not yet looked at can no longer change the first leg:
-  a cylinder seen (none ranks before it), or all but one pad seen holding a
-  box (the last goes first whatever it holds)."""
-  seen = [shapes[k] for k in looked]
-  if 'cylinder' in seen:
+  a cylinder seen (none ranks before it), or all pads but one looked at and
+  each ranked after any the last could hold (a box, or nothing seen)."""
+  ranks = [_rank(shapes, looked, k) for k in looked]
+  if SHAPE_RANK['cylinder'] in ranks:
     return True
-  return len(seen) == len(shapes) - 1 and all(s == 'box' for s in seen)
+  return (len(looked) == len(shapes) - 1
+          and min(ranks) >= SHAPE_RANK['box'])
 
 
 def shape_from_votes(votes, agreeing_frames):
