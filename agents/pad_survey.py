@@ -8,15 +8,16 @@ side wall where no cage closes, it is lost. So the payloads that can roll
 go first and the boxes last: the down camera's shape estimate from a hover
 near each pad tells which is which (the brief gives only where the pads
 are). A pad whose payload is not seen in the look has lost it to the wind
-already: that payload goes last.
+already: that payload goes first too, to be searched for (`search`)
+before it rolls farther.
 
 The survey takes off in place and hovers near each pad in turn, nearest
 first, at flight height, the members open as for the take-off. It looks
 from `back_off_m` short of the pad (towards the start, away from any
 barrier beyond), nearer than the scouting circle comes to the barrier.
 It stops as soon as the first leg is settled (`first_leg_known`): a
-cylinder seen, or every pad but one seen holding a box or nothing; the
-first leg then takes off from where the survey hovers.
+cylinder or an empty pad seen, or every pad but one seen holding a box;
+the first leg then takes off from where the survey hovers.
 """
 
 import collections
@@ -28,13 +29,12 @@ from agents import grasp as grasp_lib
 from agents import trajectory
 
 # Which payloads go first: the ones that roll most in the wind (a cylinder
-# across its axis), then the round ones and those not yet looked at, then
-# boxes. Last, a payload not seen on its pad: it has rolled away already,
-# and the search for it (`search`) is best left until the others lie in
-# the zone.
+# across its axis, and one not seen on its pad: it has rolled away
+# already, and goes on rolling while it waits), then the round ones and
+# those not yet looked at, boxes last.
 SHAPE_RANK = {'cylinder': 0, 'sphere': 1, 'box': 2}
 NOT_LOOKED_AT_RANK = 1
-NOT_SEEN_RANK = 3
+NOT_SEEN_RANK = 0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -79,10 +79,10 @@ def leg_order(shapes, looked=()):
 
 def first_leg_known(shapes, looked):
   """Whether the pads not yet looked at can no longer change the first leg:
-  a cylinder seen (none ranks before it), or all pads but one looked at and
-  each ranked after any the last could hold (a box, or nothing seen)."""
+  one looked at ranks first (a cylinder, or nothing seen), or all pads but
+  one are looked at and hold boxes."""
   ranks = [_rank(shapes, looked, k) for k in looked]
-  if SHAPE_RANK['cylinder'] in ranks:
+  if min(ranks, default=None) == min(SHAPE_RANK.values()):
     return True
   return (len(looked) == len(shapes) - 1
           and min(ranks) >= SHAPE_RANK['box'])

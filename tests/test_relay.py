@@ -135,8 +135,9 @@ def test_fixed_relay_mission_delivers_both_payloads(relay_mission):
   # Flown there, back and there again through the one opening.
   (opening,) = metrics['openings']
   assert (opening['crossings_forward'], opening['crossings_back']) == (2, 1)
-  # The task ends the episode as the vehicle leaves, on the last leg.
-  assert agent.payload_index == 1 and agent.abort_reason is None
+  # The task ends the episode as the vehicle leaves, on the last leg: the
+  # box's (the survey saw a sphere that may roll, and a box that does not).
+  assert agent.payload_index == 0 and agent.abort_reason is None
 
 
 def test_relay_metrics_per_payload(relay_mission):
@@ -145,11 +146,12 @@ def test_relay_metrics_per_payload(relay_mission):
   payloads = metrics['payloads']
   assert [p['shape_true'] for p in payloads] == ['box', 'sphere']
   assert metrics['shape_true'] == 'box+sphere'
-  first, second = payloads
-  assert first['delivered'] and second['delivered']
-  assert first['delivered_time_s'] < second['delivered_time_s']
-  assert second['delivered_time_s'] == pytest.approx(metrics['mission_time_s'],
-                                                    abs=1e-3)
+  box, sphere = payloads
+  assert box['delivered'] and sphere['delivered']
+  # The sphere first, the box last.
+  assert sphere['delivered_time_s'] < box['delivered_time_s']
+  assert box['delivered_time_s'] == pytest.approx(metrics['mission_time_s'],
+                                                 abs=1e-3)
   for payload, truth in zip(payloads, env.task.payloads):
     assert payload['zone_margin_m'] > 0
     assert payload['shape_estimate'] == payload['shape_true']
