@@ -208,11 +208,7 @@ class Placement:
     offset_m = np.hypot(*(np.asarray(resting.position_xy_m)
                           - self.drop_target_xy_m))
     if offset_m <= self._p.drop_zone_radius_m - self._p.drop_zone_margin_m:
-      # Up and away in one move: from here the tips clear the payload.
-      away = self._end_state().position + np.array(
-          [self._p.exit_distance_m, 0.0, 0.0])
-      away[2] = self._p.flight_height_m
-      self._enter('exit', time_s, self._move(self._end_state(), away, time_s))
+      self._enter('exit', time_s, self._exit_move(time_s))
     elif (self.placements >= self._p.max_placements
           or offset_m > self._p.max_replace_distance_m
           or not self._time_allows(time_s, self._p.place_again_s)):
@@ -221,6 +217,13 @@ class Placement:
       self._placing_again = True
       self.payload = resting  # Followed from here on.
       self._align(time_s, resting, self._end_state())
+
+  def _exit_move(self, time_s):
+    """Up and away in one move: from here the tips clear the payload."""
+    away = self._end_state().position + np.array(
+        [self._p.exit_distance_m, 0.0, 0.0])
+    away[2] = self._p.flight_height_m
+    return self._move(self._end_state(), away, time_s)
 
   def _resting_payload(self):
     """The payload, if enough frames agree on where it lies (it lies still)

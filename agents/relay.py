@@ -1,7 +1,10 @@
 """The relay agent: several payloads delivered one after another.
 
-Each payload is a leg flown by the single-payload `MissionPlanner` (take-off
-in place, approach, scouting, grasp, passage, release, exit), with the
+First a look at every pad from above (`pad_survey`) decides the order: the
+payloads that may roll off their pads while they wait go first, boxes
+last. Each payload is then a leg flown by the single-payload
+`MissionPlanner` (take-off in place, approach, scouting, grasp, passage,
+release, exit; before a flight back the exit is straight up), with the
 brief of that payload's pickup. The payloads are set down side by side in
 the zone: leg k releases at the zone's centre plus its slot's offset. Between
 legs the vehicle flies back with its members closed through every opening
@@ -148,8 +151,9 @@ class RelayLeg(planner_lib.MissionPlanner):
   """
 
   def __init__(self, calibration, parameters, drop_offset_m,
-               relay_parameters=RelayParameters(), wind=None):
+               relay_parameters=RelayParameters(), wind=None, last=True):
     self._drop_offset_m = np.asarray(drop_offset_m, float)
+    self._last = last  # Whether the flight back follows (False) or not.
     self._relay = relay_parameters
     self.wind = HoverWind() if wind is None else wind
     self.openings_flown = []
@@ -205,6 +209,16 @@ class RelayLeg(planner_lib.MissionPlanner):
       return super()._release_yaw_rad()
     return placement.yaw_for_axis_along_rad(
         wind_rad, self._axis_in_body_rad, self._end_state().yaw_rad)
+
+  def _exit_move(self, time_s):
+    """The last leg's exit; before a flight back, straight up to flight
+    height (the tips rise clear of the payload): the flight back sets off
+    from over the zone, not from beyond it."""
+    if self._last:
+      return super()._exit_move(time_s)
+    up = self._end_state().position.copy()
+    up[2] = self._p.flight_height_m
+    return self._vertical(self._end_state(), up, time_s)
 
   @property
   def zone_centre_xy_m(self):
@@ -351,7 +365,8 @@ class RelayAgent(ScriptedAgent):
     offsets = slot_offsets_m(len(self._briefs), self._relay.slot_spacing_m)
     self.planner = RelayLeg(self._calibration, self._planner_parameters,
                             offsets[len(self._legs)], self._relay,
-                            self._wind)
+                            self._wind,
+                            last=len(self._legs) + 1 == len(self._briefs))
     self._legs.append(self.planner)
     self.planner.start(time_s, position, brief)
 
