@@ -47,10 +47,11 @@ class RelayParameters:
   # RELAY_PAYLOAD_SPACING_M`): two 0.3 m either side of its centre, clear
   # of the tips that release the other.
   slot_spacing_m: float = 0.6
-  # Back through the passage: the speed and acceleration of the flight,
-  # and a settle at its end before the next leg.
-  return_speed_m_s: float = 0.8
-  return_accel_m_s2: float = 0.6
+  # Back through the passage: the speed and acceleration of the flight
+  # (members closed and nothing carried, the planner's free flight), and a
+  # settle at its end before the next leg.
+  return_speed_m_s: float = 1.0
+  return_accel_m_s2: float = 0.8
   return_settle_s: float = 0.5
   # A cylinder rolls freely across its axis, not along it: one set down
   # with its axis along the wind stays. The wind's direction is the mean
