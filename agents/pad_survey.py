@@ -109,6 +109,7 @@ class PadSurvey:
   abort_reason = None
   payload = None
   passage = None
+  payload_like = None  # Any object: the one nearest the pad is its payload.
 
   def __init__(self, calibration, planner_parameters, briefs, home_position,
                time_s, wind, survey_parameters=SurveyParameters()):
