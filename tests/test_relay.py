@@ -10,7 +10,9 @@ from dm_control import composer
 import agents
 import morph_tasks
 from agents import placement
+from agents import planner as planner_lib
 from agents import relay
+from agents import trajectory
 from arenas.transport import PayloadLayout
 from arenas.transport import TransportArena
 from entities import quadcopter
@@ -259,3 +261,37 @@ def test_a_cylinder_is_turned_with_its_axis_along_the_wind(
                                          np.radians(yaw_now_deg))
   assert np.degrees(yaw) == pytest.approx(yaw_deg)
   assert abs(yaw - np.radians(yaw_now_deg)) <= np.pi / 2
+
+
+def test_a_leg_from_a_hover_starts_in_the_air_and_one_from_the_floor_does_not():
+  calibration = quadcopter.MorphingQuadcopter().calibration()
+  parameters = planner_lib.PlannerParameters()
+  brief = planner_lib.MissionBrief(pickup_xy_m=(2.0, 0.6),
+                                   drop_xy_m=(5.0, 0.0))
+  hover = np.array([1.7, 0.6, parameters.flight_height_m])
+  leg = relay.RelayLeg(calibration, parameters, (0.0, 0.3))
+  leg.start(10.0, hover, brief)
+  assert leg.phase == 'takeoff'
+  np.testing.assert_allclose(leg.reference(10.0).position, hover)
+  leg.step(10.02, None, None, np.zeros(4))
+  assert leg.phase == 'approach'  # No take-off to fly.
+  grounded = relay.RelayLeg(calibration, parameters, (0.0, 0.3))
+  grounded.start(0.0, np.array([0.0, 0.0, 0.3]), brief)
+  grounded.step(0.02, None, None, np.zeros(4))
+  assert grounded.phase == 'takeoff'
+
+
+@pytest.mark.parametrize('last', [True, False])
+def test_only_the_last_leg_exits_beyond_the_zone(last):
+  calibration = quadcopter.MorphingQuadcopter().calibration()
+  parameters = planner_lib.PlannerParameters()
+  leg = relay.RelayLeg(calibration, parameters, (0.0, 0.3), last=last)
+  leg.start(0.0, np.array([0.0, 0.0, 0.3]), planner_lib.MissionBrief(
+      pickup_xy_m=(2.0, 0.6), drop_xy_m=(5.0, 0.0)))
+  over_zone = np.array([5.0, 0.3, parameters.alignment_height_m])
+  leg._segment = trajectory.Hold(trajectory.rest(over_zone), 50.0)
+  goal = leg._exit_move(50.0).goal.position
+  # Before a flight back, straight up: the flight back leaves from there.
+  np.testing.assert_allclose(goal, [
+      5.0 + (parameters.exit_distance_m if last else 0.0), 0.3,
+      parameters.flight_height_m])
