@@ -35,10 +35,6 @@ from agents import trajectory
 from agents.scripted import ScriptedAgent
 
 
-# A leg that starts this near flight height starts in the air.
-_AIRBORNE_TOLERANCE_M = 0.05
-
-
 @dataclasses.dataclass(frozen=True)
 class RelayParameters:
   """How the payloads share the zone and how the vehicle flies back."""
@@ -161,15 +157,6 @@ class RelayLeg(planner_lib.MissionPlanner):
     self._time_s = 0.0
     self._axis_in_body_rad = None  # A grasped cylinder's, at the grasp.
     super().__init__(calibration, parameters)
-
-  def start(self, time_s, home_position, brief):
-    """As the one-payload planner starts; from a hover at flight height (the
-    survey's, or the flight back's end) the take-off is done already."""
-    super().start(time_s, home_position, brief)
-    home = np.asarray(home_position, float)
-    if abs(home[2] - self.parameters.flight_height_m) < _AIRBORNE_TOLERANCE_M:
-      self._enter('takeoff', time_s,
-                  trajectory.Hold(trajectory.rest(home), time_s))
 
   def step(self, time_s, *args, **kwargs):
     self._time_s = time_s

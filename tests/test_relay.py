@@ -263,24 +263,6 @@ def test_a_cylinder_is_turned_with_its_axis_along_the_wind(
   assert abs(yaw - np.radians(yaw_now_deg)) <= np.pi / 2
 
 
-def test_a_leg_from_a_hover_starts_in_the_air_and_one_from_the_floor_does_not():
-  calibration = quadcopter.MorphingQuadcopter().calibration()
-  parameters = planner_lib.PlannerParameters()
-  brief = planner_lib.MissionBrief(pickup_xy_m=(2.0, 0.6),
-                                   drop_xy_m=(5.0, 0.0))
-  hover = np.array([1.7, 0.6, parameters.flight_height_m])
-  leg = relay.RelayLeg(calibration, parameters, (0.0, 0.3))
-  leg.start(10.0, hover, brief)
-  assert leg.phase == 'takeoff'
-  np.testing.assert_allclose(leg.reference(10.0).position, hover)
-  leg.step(10.02, None, None, np.zeros(4))
-  assert leg.phase == 'approach'  # No take-off to fly.
-  grounded = relay.RelayLeg(calibration, parameters, (0.0, 0.3))
-  grounded.start(0.0, np.array([0.0, 0.0, 0.3]), brief)
-  grounded.step(0.02, None, None, np.zeros(4))
-  assert grounded.phase == 'takeoff'
-
-
 @pytest.mark.parametrize('last', [True, False])
 def test_only_the_last_leg_exits_beyond_the_zone(last):
   calibration = quadcopter.MorphingQuadcopter().calibration()
