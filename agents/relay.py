@@ -193,8 +193,17 @@ class RelayLeg(planner_lib.MissionPlanner):
     are a few seconds only (the later legs' fresh), the hovers tens."""
     wind_rad = self.wind.direction_rad(self._relay.wind_hover_s,
                                        self._relay.min_wind_accel_m_s2)
-    if self._axis_in_body_rad is None or wind_rad is None:
+    if self._axis_in_body_rad is None:
       return super()._release_yaw_rad()
+    if wind_rad is None:
+      wind_yaw = super()._release_yaw_rad()
+      if wind_yaw is not None:
+        return wind_yaw
+      # No wind to lay it along: along the slots' line (y). Released, a
+      # cylinder may creep on across its axis (in an ideal world, 0.3 m in
+      # 50 s); so it creeps along x, where the zone reaches 0.46 m from an
+      # outer slot, not 0.25 m.
+      wind_rad = np.pi / 2
     return placement.yaw_for_axis_along_rad(
         wind_rad, self._axis_in_body_rad, self._end_state().yaw_rad)
 
