@@ -277,3 +277,18 @@ def test_only_the_last_leg_exits_beyond_the_zone(last):
   np.testing.assert_allclose(goal, [
       5.0 + (parameters.exit_distance_m if last else 0.0), 0.3,
       parameters.flight_height_m])
+
+
+def test_a_cylinder_released_in_no_known_wind_lies_along_the_slots_line():
+  calibration = quadcopter.MorphingQuadcopter().calibration()
+  leg = relay.RelayLeg(calibration, planner_lib.PlannerParameters(),
+                       (0.0, -0.3))
+  leg.start(0.0, np.array([0.0, 0.0, 0.3]), planner_lib.MissionBrief(
+      pickup_xy_m=(2.0, 0.6), drop_xy_m=(5.0, 0.0)))
+  leg._segment = trajectory.Hold(trajectory.rest([5.0, -0.3, 1.5]), 40.0)
+  leg._axis_in_body_rad = 0.0  # Grasped with its axis along the body's x.
+  assert leg.wind.direction_rad(2.0, 0.15) is None
+  # Its axis along y: a creep across it runs along x, the zone's depth.
+  assert abs(leg._release_yaw_rad()) == pytest.approx(np.pi / 2)
+  leg._axis_in_body_rad = None  # Not a cylinder: the yaw is kept.
+  assert leg._release_yaw_rad() is None
