@@ -45,7 +45,7 @@ class PayloadSearch:
     self._sightings = []  # (time_s, x_m, y_m) of the payload's own frames.
     self._last_sighting = None  # The newest of them, however old.
     self._last_velocity_xy_m_s = np.zeros(2)
-    self._seen_like = None  # (width_m, shape) of the first frame of it.
+    self._seen_widths_m = []  # The width of each of its frames.
     self._followed_xy_m = None  # Where a follow or survey looks for it.
     self._follows = 0
     self.payload_surveys = 0
@@ -79,9 +79,10 @@ class PayloadSearch:
     self._sightings.append((time_s, *xy))
     self._sightings = [s for s in self._sightings
                        if time_s - s[0] <= self._p.motion_window_s]
-    if self._seen_like is None:  # The first sight: nearest the pickup;
-      # one frame's shape may be wrong, its size is near enough.
-      self._seen_like = (payload_estimate.width_m, None)
+    # One frame's shape may be wrong, and one frame's width too (the
+    # approach's first frames see it far off and aslant: 7.6 cm for a 17 cm
+    # cylinder in random_any 3129278607); the median of them all is near.
+    self._seen_widths_m.append(payload_estimate.width_m)
 
   def _followed_search_xy(self):
     """Where a follow or a survey looks for the payload (None: neither):
@@ -99,12 +100,13 @@ class PayloadSearch:
 
     Only while a payload that moved is followed or surveyed for: away from
     the pickup distractors come into view, nearer than the payload. It is
-    the payload as last accepted, or as first seen (the object nearest the
-    nominal pickup).
+    the payload as last accepted, or else the median width of its frames
+    so far (of any shape).
     """
     like = (None if self.payload is None
             else (self.payload.width_m, self.payload.shape))
-    like = like or self._seen_like
+    if like is None and self._seen_widths_m:
+      like = (float(np.median(self._seen_widths_m)), None)
     if self._followed_xy_m is None or like is None:
       return None
     return (*like, self._p.survey_width_tolerance_frac)

@@ -192,6 +192,24 @@ def test_from_the_survey_only_an_object_like_the_payload_is_taken():
       objects, cut, (0.0, 0.0), like=(0.4, 'cylinder', 0.35)) is None
 
 
+def test_a_followed_payload_is_known_by_the_median_width_of_its_frames(
+    calibration):
+  """One frame far off and aslant (7.6 cm for a 17 cm cylinder) must not
+  decide what the follow takes for the payload."""
+  planner = planner_lib.MissionPlanner(calibration)
+  planner.start(0.0, np.array([0.0, 0.0, 0.565]), BRIEF)
+  planner.phase = 'scouting'
+  for i, width_m in enumerate((0.076, 0.17, 0.168, 0.172)):
+    planner._note_seen(PayloadEstimate(
+        position_xy_m=np.array([2.0, 0.0]), width_m=width_m,
+        length_m=0.3, height_m=width_m, shape='cylinder', yaw_rad=0.0,
+        pixel_area=300.0), 10.0 + 0.4 * i)
+  assert planner.payload_like is None  # Not followed: any object will do.
+  planner._followed_xy_m = np.array([2.0, 0.0])
+  width_m, shape, _ = planner.payload_like
+  assert width_m == pytest.approx(0.169)
+  assert shape is None
+
 def test_a_descent_is_broken_off_when_the_payload_rolls_away_under_it(
     calibration):
   """Still until the first descent begins, then rolling 0.45 m: the cage
