@@ -160,15 +160,10 @@ class PadSurvey:
 
   def _move_to(self, goal, after):
     """The take-off (or the move before), then a straight move to `goal`."""
-    start = after.goal
-    distance = float(np.linalg.norm(goal - start.position))
-    move = trajectory.Quintic(
-        start, goal, after.end_time_s, trajectory.duration_for(
-            distance, self._planner_p.max_speed_m_s,
-            self._planner_p.max_accel_m_s2, minimum_s=1.5),
-        goal_yaw_rad=0.0)
     self._before = after
-    return move
+    return trajectory.straight(after.goal, goal, after.end_time_s,
+                               self._planner_p.max_speed_m_s,
+                               self._planner_p.max_accel_m_s2, yaw_rad=0.0)
 
   @property
   def goal(self):

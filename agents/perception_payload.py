@@ -148,9 +148,10 @@ def nearest_object(objects, cut, pickup_xy_m, like=None):
   """The object nearest `pickup_xy_m`; None if a cut region is nearer.
 
   With `like` (width_m, shape or None for any, tolerance as a fraction of
-  the width), only objects of that shape and width are candidates: from high up, distractors
-  lie in view, and the payload's size and shape as seen before tell it
-  from them (a cut region may then be anything: it is not counted).
+  the width), only objects of that shape and width are candidates: from
+  high up, distractors lie in view, and the payload's size and shape as
+  seen before tell it from them (a cut region may then be anything: it is
+  not counted).
   """
   pickup = np.asarray(pickup_xy_m, float)
   if like is not None:

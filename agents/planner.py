@@ -529,13 +529,9 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement,
         lambda a, b, t: self._straight(a, b, t, yaw_rad, carrying))
 
   def _straight(self, start, goal, time_s, yaw_rad=None, carrying=False):
-    distance = float(np.linalg.norm(np.asarray(goal) - start.position))
     speed = self._p.carry_speed_m_s if carrying else self._p.max_speed_m_s
     accel = self._p.carry_accel_m_s2 if carrying else self._p.max_accel_m_s2
-    return trajectory.Quintic(
-        start, goal, time_s,
-        trajectory.duration_for(distance, speed, accel, minimum_s=1.5),
-        goal_yaw_rad=yaw_rad)
+    return trajectory.straight(start, goal, time_s, speed, accel, yaw_rad)
 
   def _vertical(self, start, goal, time_s, slow=False):
     distance = float(np.linalg.norm(np.asarray(goal) - start.position))

@@ -260,12 +260,8 @@ class ReturnFlight:
       start, start_s = segment.goal, segment.end_time_s
 
   def _move(self, start, goal, time_s):
-    distance = float(np.linalg.norm(goal - start.position))
-    return trajectory.Quintic(
-        start, goal, time_s,
-        trajectory.duration_for(distance, self._p.return_speed_m_s,
-                                self._p.return_accel_m_s2, minimum_s=1.5),
-        goal_yaw_rad=0.0)
+    return trajectory.straight(start, goal, time_s, self._p.return_speed_m_s,
+                               self._p.return_accel_m_s2, yaw_rad=0.0)
 
   @property
   def payload_search_xy_m(self):

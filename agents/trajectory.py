@@ -78,6 +78,18 @@ def duration_for(distance_m, max_speed_m_s, max_accel_m_s2, minimum_s=1.0):
              np.sqrt(5.774 * distance_m / max_accel_m_s2))
 
 
+def straight(start, goal, time_s, max_speed_m_s, max_accel_m_s2,
+             yaw_rad=None):
+  """A rest-to-rest quintic from `start` (a State) to `goal` (x, y, z)
+  beginning at `time_s`, within the speed and acceleration limits, at
+  least 1.5 s long; turning to `yaw_rad` on the way (None: keeping it)."""
+  distance = float(np.linalg.norm(np.asarray(goal) - start.position))
+  return Quintic(start, goal, time_s,
+                 duration_for(distance, max_speed_m_s, max_accel_m_s2,
+                              minimum_s=1.5),
+                 goal_yaw_rad=yaw_rad)
+
+
 class ScoutingCircle:
   """The paper's x_r = x_o + r_s sin(w_s t), y_r = y_o + r_s cos(w_s t).
 
