@@ -87,8 +87,7 @@ class ScriptedAgent:
     # something other than a payload they carry, whose push is no wind.
     self._disturbance_m_s2 = np.zeros(3)
     self._started = False
-    self._last_down_frame = None
-    self._last_front_frame = None
+    self._last_frames = {}  # Each camera's last new frame and its time.
     self.reference = None
     self.morph_command_rad = 0.0
     self.payload_mass_estimate_kg = None
@@ -274,7 +273,7 @@ class ScriptedAgent:
     wants_down = self.planner.wants_down_camera()
     if wants_down or self.height_bias.active:
       image = obs[_OBS + 'down_camera']
-      if self._is_new_frame(image, '_last_down_frame'):
+      if self._is_new_frame(image, 'down', time_s):
         depth = obs[_OBS + 'down_camera_depth']
         camera = self._calibration.down_camera
         self._measure_height_bias(depth, camera, pose_seen_from, time_s)
@@ -296,13 +295,13 @@ class ScriptedAgent:
               like=self.planner.payload_like, **noise)
     if self.planner.wants_obstacle_frames():
       image = obs[_OBS + 'front_camera']
-      if self._is_new_frame(image, '_last_front_frame'):
+      if self._is_new_frame(image, 'front', time_s):
         self.planner.avoidance.observe(
             obs[_OBS + 'front_camera_depth'], self._calibration.front_camera,
             position, quaternion, sheet.depth_noise_m_per_m2)
     elif self.planner.wants_front_camera():
       image = obs[_OBS + 'front_camera']
-      if self._is_new_frame(image, '_last_front_frame'):
+      if self._is_new_frame(image, 'front', time_s):
         passage = perception_passage.detect_passage(
             image, obs[_OBS + 'front_camera_depth'],
             self._calibration.front_camera, position, quaternion, **noise)
@@ -321,12 +320,22 @@ class ScriptedAgent:
     self.height_bias.observe(time_s - self._camera_latency_s, centre[2],
                              frame.centre_m[2])
 
-  def _is_new_frame(self, frame, attribute):
-    """Cameras refresh slower than control; run perception on new frames only."""
-    previous = getattr(self, attribute)
-    if previous is not None and np.array_equal(previous, frame):
+  def _is_new_frame(self, frame, camera, time_s):
+    """Cameras refresh slower than control; run perception on new frames only.
+
+    A frame of `camera` ('down' or 'front') is new when it differs from the
+    last, or once a period of the camera (its data sheet's rate) has passed
+    since the last new one: a noiseless camera hovering over a still world
+    takes the same image frame after frame, and each is a look all the same
+    (relay_any 3323995209 ideal: over a box in plain view no frame counted
+    for 2 s, and the alignment surveyed for it until it refused).
+    """
+    period_s = 1.0 / getattr(self._data_sheet, f'{camera}_camera_hz')
+    previous, previous_s = self._last_frames.get(camera, (None, -np.inf))
+    if (previous is not None and np.array_equal(previous, frame)
+        and time_s - previous_s < period_s - self._dt_s / 2):
       return False
-    setattr(self, attribute, np.array(frame, copy=True))
+    self._last_frames[camera] = (np.array(frame, copy=True), time_s)
     return True
 
 

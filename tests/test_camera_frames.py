@@ -8,6 +8,7 @@ with MuJoCo's default map.
 import numpy as np
 import pytest
 
+from agents import ScriptedAgent
 from morph_tasks import environment
 from morph_tasks import registry
 
@@ -49,3 +50,24 @@ def test_perception_frames_do_not_depend_on_the_shadow_map(monkeypatch,
     assert frame.keys() == default.keys() and frame
     for name in frame:
       assert np.array_equal(frame[name], default[name]), name
+
+
+def test_a_still_view_counts_once_a_camera_period():
+  """The same image is a new frame again once the camera's period has
+  passed (a noiseless camera hovering over a still world), not before; a
+  changed image is new at once."""
+  env = registry.load('paper_box', seed=0, conditions='ideal')
+  agent = ScriptedAgent.for_env(env)
+  period_s = 1.0 / env.task.sensor_data_sheet.down_camera_hz
+  dt_s = env.control_timestep()
+  image = np.zeros((4, 4, 3), np.uint8)
+  assert agent._is_new_frame(image, 'down', 10.0)
+  assert not agent._is_new_frame(image.copy(), 'down', 10.0 + dt_s)
+  assert not agent._is_new_frame(image, 'down', 10.0 + period_s - dt_s)
+  assert agent._is_new_frame(image, 'down', 10.0 + period_s)
+  # The front camera's clock is its own.
+  assert agent._is_new_frame(image, 'front', 10.0 + period_s)
+  changed = image.copy()
+  changed[0, 0, 0] = 1
+  assert agent._is_new_frame(changed, 'down', 10.0 + period_s + dt_s)
+  env.close()
