@@ -1,4 +1,5 @@
-"""The perception cameras' frames do not depend on the shadow map's size.
+"""The perception cameras' frames: they do not depend on the shadow map's
+size, and the agent counts each new one.
 
 The arena keeps its shadow map small, which only the video's cameras use
 (arenas/transport.py); a perception frame must be the same, bit for bit, as
