@@ -324,17 +324,20 @@ class ScriptedAgent:
     """Cameras refresh slower than control; run perception on new frames only.
 
     A frame of `camera` ('down' or 'front') is new when it differs from the
-    last, or once a period of the camera (its data sheet's rate) has passed
-    since the last new one: a noiseless camera hovering over a still world
-    takes the same image frame after frame, and each is a look all the same
-    (relay_any 3323995209 ideal: over a box in plain view no frame counted
-    for 2 s, and the alignment surveyed for it until it refused).
+    last. A noiseless camera (by its data sheet) hovering over a still world
+    takes the same image frame after frame, and each is a look all the
+    same: its frame is new also once a period of the camera has passed since
+    the last new one (relay_any 3323995209 ideal: over a box in plain view
+    no frame counted for 2 s, and the alignment surveyed for it until it
+    refused). A noisy camera's same image is the same frame.
     """
-    period_s = 1.0 / getattr(self._data_sheet, f'{camera}_camera_hz')
     previous, previous_s = self._last_frames.get(camera, (None, -np.inf))
-    if (previous is not None and np.array_equal(previous, frame)
-        and time_s - previous_s < period_s - self._dt_s / 2):
-      return False
+    if previous is not None and np.array_equal(previous, frame):
+      sheet = self._data_sheet
+      period_s = 1.0 / getattr(sheet, f'{camera}_camera_hz')
+      if (sheet.camera_noise_sigma_levels > 0
+          or time_s - previous_s < period_s - self._dt_s / 2):
+        return False
     self._last_frames[camera] = (np.array(frame, copy=True), time_s)
     return True
 

@@ -72,3 +72,14 @@ def test_a_still_view_counts_once_a_camera_period():
   changed[0, 0, 0] = 1
   assert agent._is_new_frame(changed, 'down', 10.0 + period_s + dt_s)
   env.close()
+
+
+def test_a_noisy_cameras_same_image_is_the_same_frame():
+  env = registry.load('paper_box', seed=0, conditions='realistic')
+  agent = ScriptedAgent.for_env(env)
+  assert env.task.sensor_data_sheet.camera_noise_sigma_levels > 0
+  period_s = 1.0 / env.task.sensor_data_sheet.down_camera_hz
+  image = np.zeros((4, 4, 3), np.uint8)
+  assert agent._is_new_frame(image, 'down', 10.0)
+  assert not agent._is_new_frame(image, 'down', 10.0 + 2 * period_s)
+  env.close()
