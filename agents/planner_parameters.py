@@ -71,6 +71,18 @@ class PlannerParameters:
   follow_distance_m: float = 0.15
   follow_wait_s: float = 3.0
   max_follows: int = 12
+  # Slower than `catch_speed_m_s`, a payload rolling under a descent is
+  # caught rather than left: the descent goes on, aimed where it will be
+  # `catch_close_s` (the members' close) after the descent ends, if that
+  # lies within `catch_distance_m` of the goal; farther than
+  # `catch_reaim_m`, the goal is moved there, within at least
+  # `catch_reaim_s`, at most `max_catch_aims` times (then it stays).
+  catch_speed_m_s: float = 0.12
+  catch_lead_s: float = 0.3
+  catch_distance_m: float = 0.2
+  catch_reaim_m: float = 0.04
+  catch_reaim_s: float = 0.8
+  max_catch_aims: int = 6
   # Lost from view (no frame of it within `motion_window_s`), or not found
   # by a circle: a survey from `survey_height_m`, where the down camera
   # (70 deg by 86 deg) sees 1.7 m by 2.3 m to each side, over where it was

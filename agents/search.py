@@ -34,6 +34,8 @@ centre than the payload would be taken for it.
 
 import numpy as np
 
+from agents import trajectory
+
 class PayloadSearch:
   """The search phases' state and steps, mixed into the mission planner."""
 
@@ -48,6 +50,7 @@ class PayloadSearch:
     self._seen_widths_m = []  # The width of each of its frames.
     self._followed_xy_m = None  # Where a follow or survey looks for it.
     self._follows = 0
+    self._catch_aims = 0
     self.payload_surveys = 0
     self._survey_s = None  # When the last survey began.
     self.surveying = False
@@ -250,7 +253,40 @@ class PayloadSearch:
     ahead, moving = self._ahead(xy, velocity)
     if not moving and np.linalg.norm(xy - goal) < p.follow_distance_m:
       return False
+    if moving and self._catch_rolling(time_s, xy, velocity, goal):
+      return False
     return self._move_over(time_s, ahead, p.alignment_height_m)
+
+  def _catch_rolling(self, time_s, xy_m, velocity_m_s, goal_xy_m):
+    """Goes on down on a payload rolling slowly, aimed where it will be
+    when the members have closed; returns whether the descent goes on.
+
+    Broken off instead, a descent on a cylinder a gust set rolling costs
+    the climb, the follow and the wait until it stops, and it often rolls
+    again as the next descent begins: in the realistic sweep eight
+    cylinders were refused for lack of time that way. The open cage is far
+    wider than the payload, so a slow roll, led by its velocity, ends
+    inside it; the descent's end time is kept, the goal moved
+    (at most `max_catch_aims` times in a mission).
+    """
+    p = self._p
+    if np.linalg.norm(velocity_m_s) > p.catch_speed_m_s:
+      return False
+    left_s = max(0.0, self._segment.end_time_s - time_s)
+    caught = xy_m + velocity_m_s * p.catch_lead_s
+    if np.linalg.norm(caught - goal_xy_m) > p.catch_distance_m:
+      return False
+    if (np.linalg.norm(caught - goal_xy_m) < p.catch_reaim_m
+        or self._catch_aims >= p.max_catch_aims):
+      return True  # The goal as planned will do, or must.
+    self._catch_aims += 1
+    target = np.array([*(caught + self.aim_correction_xy_m),
+                       self._end_state().position[2]])
+    self._segment = trajectory.Quintic(
+        self._segment.sample(time_s), target, time_s,
+        max(left_s, p.catch_reaim_s), self._end_state().yaw_rad)
+    self._set_deadline()
+    return True
 
   def _leave_circle_to_follow(self, time_s):
     """Leaves the scouting circle for a payload seen rolling (whose frames
