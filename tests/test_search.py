@@ -248,3 +248,28 @@ def test_a_payload_followed_to_a_side_wall_keeps_the_members_off_it(
       p.hall_half_width_m - reach - p.search_wall_margin_m + 1e-6)
   assert planner.phase == 'landed'
   assert end_s < BRIEF.time_limit_s
+
+
+def test_a_payload_rolling_slowly_under_a_descent_is_caught(calibration):
+  """Rolling 0.06 m/s for 2 s once the descent begins (a gust on a
+  cylinder): the descent goes on, with no climb, and the cage closes over
+  where the payload stopped, not where it lay."""
+  rolled = {'at': None}
+  def payload_at(t, phase):
+    if rolled['at'] is None and phase == 'descent':
+      rolled['at'] = t
+    start = np.inf if rolled['at'] is None else rolled['at']
+    return np.array([2.0, 0.06 * float(np.clip(t - start, 0.0, 2.0))])
+  references = []
+  planner, grasp_s = _fly_over_moving(calibration, payload_at,
+                                      until_phase='grasp',
+                                      references=references)
+  assert planner.phase == 'grasp'
+  assert planner._follows == 0
+  heights = np.array(references)[-int((grasp_s - rolled['at']) / DT_S):, 2]
+  # Down all the way: no climb back to the alignment height (a re-aim's
+  # quintic, begun while descending, may dip a few mm below its goal).
+  assert np.max(heights[np.argmin(heights):]) - np.min(heights) < 0.005
+  goal = planner.reference(grasp_s).position[:2]
+  assert goal[1] > 0.06  # Moved after it; it stopped at 0.12.
+  assert abs(goal[1] - 0.12) < planner.parameters.catch_reaim_m + 0.02
