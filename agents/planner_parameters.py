@@ -72,11 +72,13 @@ class PlannerParameters:
   follow_wait_s: float = 3.0
   max_follows: int = 12
   # Slower than `catch_speed_m_s`, a payload rolling under a descent is
-  # caught rather than left: the descent goes on, aimed where it will be
-  # `catch_close_s` (the members' close) after the descent ends, if that
-  # lies within `catch_distance_m` of the goal; farther than
-  # `catch_reaim_m`, the goal is moved there, within at least
-  # `catch_reaim_s`, at most `max_catch_aims` times (then it stays).
+  # caught rather than left: the descent goes on, aimed where its frames
+  # put it `catch_lead_s` on (more lead overshot cylinders that stopped
+  # again), if that lies within `catch_distance_m` of the goal; farther
+  # than `catch_reaim_m`, the goal is moved there, within the speed limits
+  # and at least `catch_reaim_s`, at most `max_catch_aims` times (then it
+  # stays). Faster rollers (one realistic cylinder sped up to 0.22 m/s)
+  # are left and followed.
   catch_speed_m_s: float = 0.12
   catch_lead_s: float = 0.3
   catch_distance_m: float = 0.2

@@ -282,9 +282,13 @@ class PayloadSearch:
     self._catch_aims += 1
     target = np.array([*(caught + self.aim_correction_xy_m),
                        self._end_state().position[2]])
-    self._segment = trajectory.Quintic(
-        self._segment.sample(time_s), target, time_s,
-        max(left_s, p.catch_reaim_s), self._end_state().yaw_rad)
+    start = self._segment.sample(time_s)
+    duration_s = trajectory.duration_for(
+        float(np.linalg.norm(target - start.position)), p.max_speed_m_s,
+        p.max_accel_m_s2, minimum_s=p.catch_reaim_s)
+    self._segment = trajectory.Quintic(start, target, time_s,
+                                       max(left_s, duration_s),
+                                       self._end_state().yaw_rad)
     self._set_deadline()
     return True
 
