@@ -6,7 +6,9 @@ last. Each payload is then a leg flown by the single-payload
 `MissionPlanner` (take-off in place, approach, scouting, grasp, passage,
 release, exit; before a flight back the exit is straight up), with the
 brief of that payload's pickup. The payloads are set down side by side in
-the zone: leg k releases at the zone's centre plus its slot's offset. Between
+the zone: leg k releases at the zone's centre plus its slot's offset, the
+slots along y, or along the wind where the first leg lays a cylinder down
+(`slot_line_rad`: then it has room to roll either way). Between
 legs the vehicle flies back with its members closed through every opening
 it came by, last first, each along the centre line it came by, to the
 viewpoint before the first entrance, where the next leg takes off in
@@ -58,11 +60,38 @@ class RelayParameters:
   min_wind_accel_m_s2: float = 0.15
   # A hover: the reference this slow.
   hover_speed_m_s: float = 0.05
+  # The slots' line turns from y towards the wind (`slot_line_rad`) until
+  # its outer slot lies this far nearer the barrier than the zone's
+  # centre: the task keeps the zone 0.58 m or more beyond the exit, and
+  # beyond it the vehicle is some 0.25 m wide (the rotors, the members
+  # round the payload).
+  max_slot_shift_x_m: float = 0.15
 
 
-def slot_offsets_m(count, spacing_m):
-  """The (x, y) offsets from the zone's centre of `count` payloads' slots."""
-  return tuple((0.0, (k - (count - 1) / 2) * spacing_m) for k in range(count))
+def slot_offsets_m(count, spacing_m, line_rad=None):
+  """The (x, y) offsets from the zone's centre of `count` payloads' slots,
+  along a line at `line_rad` from +x (None: along y)."""
+  along = [(k - (count - 1) / 2) * spacing_m for k in range(count)]
+  if line_rad is None:
+    return tuple((0.0, a) for a in along)
+  return tuple((a * np.cos(line_rad), a * np.sin(line_rad)) for a in along)
+
+
+def slot_line_rad(axis_rad, count, spacing_m, max_shift_x_m):
+  """The slots' line (from +x, in [0, pi)) for a cylinder laid along
+  `axis_rad`: along its axis, or as near it as keeps the outer slot within
+  `max_shift_x_m` of the zone's centre along x.
+
+  A cylinder rolls across its axis. Along the line, its slot has room to
+  roll both ways, sqrt(R^2 - s^2) of a zone of radius R for a slot s off
+  its centre (0.46 m in relay_any's zone of 0.55 m); across it, from the
+  outer slot, only R - s outwards (0.25 m), less its radius.
+  """
+  # The line's angle from y, in [-pi/2, pi/2).
+  from_y = axis_rad % np.pi - np.pi / 2
+  outer_m = (count - 1) / 2 * spacing_m
+  limit = np.arcsin(min(1.0, max_shift_x_m / outer_m)) if outer_m else 0.0
+  return float(np.pi / 2 + np.clip(from_y, -limit, limit))
 
 
 def briefs_from_observation(values, drop_error_m, barriers=(),
@@ -147,9 +176,11 @@ class RelayLeg(planner_lib.MissionPlanner):
   legs), and releases a cylinder with its axis along the wind.
   """
 
-  def __init__(self, calibration, parameters, drop_offset_m,
+  def __init__(self, calibration, parameters, slots, slot=0,
                relay_parameters=RelayParameters(), wind=None, last=True):
-    self._drop_offset_m = np.asarray(drop_offset_m, float)
+    self._slots = slots  # The `ZoneSlots` the legs share.
+    self._slot = slot  # Which of them is this payload's.
+    self._drop_offset_m = None  # Its offset, once its line is fixed.
     self._last = last  # Whether the flight back follows (False) or not.
     self._relay = relay_parameters
     self.wind = HoverWind() if wind is None else wind
@@ -183,9 +214,29 @@ class RelayLeg(planner_lib.MissionPlanner):
           beyond_x_m=float(segment.goal.position[0])))
 
   def _release_over(self, time_s, target_xy_m, source):
-    """Over the zone's centre (as seen or told) plus this payload's slot."""
+    """Over the zone's centre (as seen or told) plus this payload's slot;
+    the first release fixes the slots' line (`_slot_line_rad`)."""
+    if not self._slots.fixed:
+      self._slots.fix(self._slot_line_rad())
+    self._drop_offset_m = np.asarray(self._slots.offsets_m[self._slot], float)
     super()._release_over(
         time_s, np.asarray(target_xy_m, float) + self._drop_offset_m, source)
+
+  def _slot_line_rad(self):
+    """Along the wind (as `slot_line_rad` allows) for a cylinder released
+    in a known wind, its axis along it; else None, along y (a cylinder's
+    axis, `_release_yaw_rad`)."""
+    wind_rad = self.wind.direction_rad(self._relay.wind_hover_s,
+                                       self._relay.min_wind_accel_m_s2)
+    scouted = self._wind_accel_xy_m_s2
+    if wind_rad is None and np.linalg.norm(scouted) >= (
+        self._p.release_wind_accel_m_s2):
+      wind_rad = float(np.arctan2(scouted[1], scouted[0]))
+    if self._axis_in_body_rad is None or wind_rad is None:
+      return None
+    return slot_line_rad(wind_rad, len(self._slots.offsets_m),
+                         self._slots.spacing_m,
+                         self._relay.max_slot_shift_x_m)
 
   def _release_yaw_rad(self):
     """The one-payload planner's yaw for a cylinder's release, with the wind
@@ -223,6 +274,22 @@ class RelayLeg(planner_lib.MissionPlanner):
     if self.drop_target_xy_m is None:
       return None
     return tuple(self.drop_target_xy_m - self._drop_offset_m)
+
+
+class ZoneSlots:
+  """The payloads' slots in the zone, shared by the legs: along y until
+  the first release fixes their line (`RelayLeg._slot_line_rad`)."""
+
+  def __init__(self, count, spacing_m):
+    self.spacing_m = float(spacing_m)
+    self.offsets_m = slot_offsets_m(count, spacing_m)
+    self.fixed = False
+
+  def fix(self, line_rad):
+    """Lays the slots along `line_rad` from +x (None: along y)."""
+    self.offsets_m = slot_offsets_m(len(self.offsets_m), self.spacing_m,
+                                    line_rad)
+    self.fixed = True
 
 
 class ReturnFlight:
@@ -305,6 +372,7 @@ class RelayAgent(ScriptedAgent):
                relay_parameters=RelayParameters(), **kwargs):
     self._relay = relay_parameters
     self._wind = HoverWind()
+    self._slots = None
     self._legs = []
     self._briefs = ()
     self._order = ()  # The payloads' indices, in the order of the legs.
@@ -318,6 +386,7 @@ class RelayAgent(ScriptedAgent):
     self._briefs = ()
     self._order = ()
     self._wind = HoverWind()
+    self._slots = None
     super().reset()
 
   @property
@@ -355,9 +424,10 @@ class RelayAgent(ScriptedAgent):
         time_s, self._wind)
 
   def _start_leg(self, time_s, position, brief):
-    offsets = slot_offsets_m(len(self._briefs), self._relay.slot_spacing_m)
+    if not self._legs:
+      self._slots = ZoneSlots(len(self._briefs), self._relay.slot_spacing_m)
     self.planner = RelayLeg(self._calibration, self._planner_parameters,
-                            offsets[len(self._legs)], self._relay,
+                            self._slots, len(self._legs), self._relay,
                             self._wind,
                             last=len(self._legs) + 1 == len(self._briefs))
     self._legs.append(self.planner)

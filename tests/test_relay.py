@@ -267,7 +267,8 @@ def test_a_cylinder_is_turned_with_its_axis_along_the_wind(
 def test_only_the_last_leg_exits_beyond_the_zone(last):
   calibration = quadcopter.MorphingQuadcopter().calibration()
   parameters = planner_lib.PlannerParameters()
-  leg = relay.RelayLeg(calibration, parameters, (0.0, 0.3), last=last)
+  leg = relay.RelayLeg(calibration, parameters, relay.ZoneSlots(2, 0.6), 1,
+                       last=last)
   leg.start(0.0, np.array([0.0, 0.0, 0.3]), planner_lib.MissionBrief(
       pickup_xy_m=(2.0, 0.6), drop_xy_m=(5.0, 0.0)))
   over_zone = np.array([5.0, 0.3, parameters.alignment_height_m])
@@ -282,7 +283,7 @@ def test_only_the_last_leg_exits_beyond_the_zone(last):
 def test_a_cylinder_released_in_no_known_wind_lies_along_the_slots_line():
   calibration = quadcopter.MorphingQuadcopter().calibration()
   leg = relay.RelayLeg(calibration, planner_lib.PlannerParameters(),
-                       (0.0, -0.3))
+                       relay.ZoneSlots(2, 0.6), 0)
   leg.start(0.0, np.array([0.0, 0.0, 0.3]), planner_lib.MissionBrief(
       pickup_xy_m=(2.0, 0.6), drop_xy_m=(5.0, 0.0)))
   leg._segment = trajectory.Hold(trajectory.rest([5.0, -0.3, 1.5]), 40.0)
@@ -292,3 +293,67 @@ def test_a_cylinder_released_in_no_known_wind_lies_along_the_slots_line():
   assert abs(leg._release_yaw_rad()) == pytest.approx(np.pi / 2)
   leg._axis_in_body_rad = None  # Not a cylinder: the yaw is kept.
   assert leg._release_yaw_rad() is None
+
+
+@pytest.mark.parametrize('axis_deg,line_deg', [
+    (90.0, 90.0), (-90.0, 90.0),  # Along y, as in no wind.
+    (70.0, 70.0), (250.0, 70.0),  # Within the turn allowed: along it.
+    (0.0, 60.0), (180.0, 60.0), (10.0, 60.0),  # Along x: 30 degrees short.
+    (170.0, 120.0),
+])
+def test_the_slots_line_turns_towards_a_cylinders_axis(axis_deg, line_deg):
+  # Two slots 0.6 m apart: the outer 0.3 m out, at most 0.15 m along x.
+  line = relay.slot_line_rad(np.radians(axis_deg), 2, 0.6, 0.15)
+  assert np.degrees(line) == pytest.approx(line_deg)
+  offsets = np.array(relay.slot_offsets_m(2, 0.6, line))
+  assert np.max(np.abs(offsets[:, 0])) <= 0.15 + 1e-9
+  np.testing.assert_allclose(np.linalg.norm(offsets, axis=1), 0.3)
+
+
+def test_slots_lie_along_y_until_the_first_release_fixes_their_line():
+  slots = relay.ZoneSlots(3, 0.6)
+  assert slots.offsets_m == ((0.0, -0.6), (0.0, 0.0), (0.0, 0.6))
+  slots.fix(None)
+  assert slots.offsets_m == ((0.0, -0.6), (0.0, 0.0), (0.0, 0.6))
+  slots.fix(0.0)
+  np.testing.assert_allclose(slots.offsets_m, [(-0.6, 0), (0, 0), (0.6, 0)],
+                             atol=1e-12)
+
+
+def _cylinder_leg(slots, slot, wind_xy_m_s2):
+  calibration = quadcopter.MorphingQuadcopter().calibration()
+  wind = relay.HoverWind()
+  wind.add([*wind_xy_m_s2, 0.0], 3.0)
+  leg = relay.RelayLeg(calibration, planner_lib.PlannerParameters(), slots,
+                       slot, wind=wind, last=slot == 1)
+  leg.start(0.0, np.array([0.0, 0.0, 0.3]), planner_lib.MissionBrief(
+      pickup_xy_m=(2.0, 0.6), drop_xy_m=(5.0, 0.0)))
+  leg._segment = trajectory.Hold(trajectory.rest([5.0, 0.0, 1.5]), 40.0)
+  leg._axis_in_body_rad = 0.0
+  return leg
+
+
+def test_the_first_cylinder_fixes_the_slots_along_the_wind_for_every_leg():
+  slots = relay.ZoneSlots(2, 0.6)
+  line = np.radians(70.0)
+  along = 0.3 * np.array([np.cos(line), np.sin(line)])
+  first = _cylinder_leg(slots, 0, 0.3 * np.array([np.cos(line),
+                                                  np.sin(line)]))
+  first._release_over(40.0, (5.0, 0.0), 'brief')
+  np.testing.assert_allclose(first.drop_target_xy_m, np.array([5.0, 0.0])
+                             - along)
+  np.testing.assert_allclose(first.zone_centre_xy_m, (5.0, 0.0), atol=1e-12)
+  # The next leg's wind has turned; its slot stays on the line.
+  second = _cylinder_leg(slots, 1, (0.0, 0.3))
+  second._release_over(70.0, (5.0, 0.0), 'brief')
+  np.testing.assert_allclose(second.drop_target_xy_m, np.array([5.0, 0.0])
+                             + along)
+
+
+def test_slots_stay_along_y_for_a_first_payload_that_does_not_roll_so():
+  slots = relay.ZoneSlots(2, 0.6)
+  leg = _cylinder_leg(slots, 0, (0.3, 0.0))
+  leg._axis_in_body_rad = None  # Not a cylinder.
+  leg._release_over(40.0, (5.0, 0.0), 'brief')
+  np.testing.assert_allclose(leg.drop_target_xy_m, [5.0, -0.3])
+  assert slots.offsets_m == ((0.0, -0.3), (0.0, 0.3))
