@@ -58,38 +58,20 @@ def rotor_drag_force(air_velocity_m_s, body_z_axis, drag_n_per_m_s):
   component along the rotor axis (`body_z_axis`, unit) causes no drag here.
   Three-element sequences in, a list of three floats out.
   """
-  along = sum(a * z for a, z in zip(air_velocity_m_s, body_z_axis))
-  return [-drag_n_per_m_s * (a - along * z)
-          for a, z in zip(air_velocity_m_s, body_z_axis)]
-
-
-class _NormalBatches:
-  """Standard normal draws of one shape, taken from a stream in batches.
-
-  The same numbers, in the same order, as one draw at a time: a batch is the
-  stream's next draws. One call per batch keeps the per-step cost low.
-  """
-
-  def __init__(self, random_state, shape, batch=500):
-    self._random_state, self._shape, self._batch = random_state, shape, batch
-    self._next = batch
-    self._draws = None
-
-  def next(self):
-    if self._next == self._batch:
-      self._draws = self._random_state.standard_normal(
-          (self._batch,) + self._shape)
-      self._next = 0
-    self._next += 1
-    return self._draws[self._next - 1]
+  ax, ay, az = air_velocity_m_s
+  zx, zy, zz = body_z_axis
+  along = 0.0 + ax * zx + ay * zy + az * zz  # Summed as `sum` sums floats.
+  return [-drag_n_per_m_s * (ax - along * zx),
+          -drag_n_per_m_s * (ay - along * zy),
+          -drag_n_per_m_s * (az - along * zz)]
 
 
 class _NoisyGears:
   """The rotors' gears under thrust noise, computed a batch of steps at a time.
 
   Step k's gear of rotor i is nominal_i * f_i * (1 + noise_frac * n_ki),
-  n the stream's standard normal draws in batches as `_NormalBatches`
-  takes them: the same products, element by element, as one step at a time,
+  n the stream's standard normal draws, `batch` steps' rows in one draw:
+  the same products, element by element, as one step at a time,
   with one copy a step instead of a dozen small numpy and list operations.
   `next` gives the step's gears (a view: copy it out, do not keep it) and
   its thrust gears (the gears' thrust column) as a list of floats.
@@ -125,7 +107,7 @@ class Wind:
   """
 
   def __init__(self, mean_speed_m_s, gust_sigma_m_s, gust_time_constant_s,
-               random_state, dt_s):
+               random_state, dt_s, batch=500):
     heading = random_state.uniform(0.0, 2.0 * np.pi)
     # The state as Python floats: it steps every control step, where
     # numpy's per-call cost on 3-vectors would be most of the work.
@@ -134,26 +116,57 @@ class Wind:
     sigma_m_s = gust_sigma_m_s * np.array(
         [1.0, 1.0, GUST_VERTICAL_SIGMA_RATIO])
     # Started in its stationary distribution: no transient at take-off.
-    self._gust_m_s = (sigma_m_s * random_state.standard_normal(3)).tolist()
+    gust_m_s = (sigma_m_s * random_state.standard_normal(3)).tolist()
     self._decay = math.exp(-dt_s / gust_time_constant_s)
     self._kick_m_s = (sigma_m_s * math.sqrt(1.0 - self._decay ** 2)).tolist()
-    self._noise = _NormalBatches(random_state, (3,))
+    self._random_state, self._batch = random_state, batch
+    # Steps are worked out a batch at a time (`_step_batch`): a row of
+    # `_rows` (and of `_array`, the same numbers) per step, the current
+    # one at `_next - 1`; before the first step, the start alone.
+    self._rows = [[m + g for m, g in zip(self._mean_m_s, gust_m_s)]]
+    self._gust_m_s = gust_m_s  # The gusts at the batch's last row.
+    self._array = np.array(self._rows)
+    self._next = 1
 
   @property
   def velocity_m_s(self):
     """The air's velocity now (world frame)."""
-    return np.array(self.velocity_list_m_s)
+    return self._array[self._next - 1].copy()
 
   @property
   def velocity_list_m_s(self):
     """`velocity_m_s` as a list of three floats."""
-    return [m + g for m, g in zip(self._mean_m_s, self._gust_m_s)]
+    return list(self._rows[self._next - 1])
+
+  @property
+  def velocity_row_m_s(self):
+    """`velocity_m_s`, a view that the next `step` may overwrite: copy it
+    out, do not keep it."""
+    return self._array[self._next - 1]
 
   def step(self):
     """Advances the gusts by one step of `dt_s`."""
+    if self._next == len(self._rows):
+      self._step_batch()
+    self._next += 1
+
+  def _step_batch(self):
+    """The next `batch` steps, each a step of the recursion on the stream's
+    normal draws in order (the same floats as one step at a time), in one
+    draw and one loop."""
     decay = self._decay
-    self._gust_m_s = [decay * g + k * n for g, k, n in zip(
-        self._gust_m_s, self._kick_m_s, self._noise.next().tolist())]
+    kick_x, kick_y, kick_z = self._kick_m_s
+    mean_x, mean_y, mean_z = self._mean_m_s
+    gust_x, gust_y, gust_z = self._gust_m_s
+    rows = []
+    for n_x, n_y, n_z in self._random_state.standard_normal(
+        (self._batch, 3)).tolist():
+      gust_x = decay * gust_x + kick_x * n_x
+      gust_y = decay * gust_y + kick_y * n_y
+      gust_z = decay * gust_z + kick_z * n_z
+      rows.append([mean_x + gust_x, mean_y + gust_y, mean_z + gust_z])
+    self._gust_m_s = [gust_x, gust_y, gust_z]
+    self._rows, self._array, self._next = rows, np.array(rows), 0
 
 
 class WorldDisturbances:
@@ -260,16 +273,16 @@ class WorldDisturbances:
 
   def before_step(self, physics):
     """Advances the wind and the thrust noise, applies drag and ground effect."""
-    model, data = physics.model.ptr, physics.data.ptr
+    data = physics.data.ptr
     if data is not self._bound_data:
       self._bind_data(data)
     if self._wind:
       self._wind.step()
-      self._wind_view[:] = self._wind.velocity_list_m_s
+      self._wind_view[:] = self._wind.velocity_row_m_s
     if self._noisy_gears is not None:
       gear, self._thrust_gear = self._noisy_gears.next()
       self._gear[:] = gear
-      self._write_gear(model)
+      self._write_gear(physics.model.ptr)
     if self._applies_force:
       self._wrench_view[:] = self._body_wrench()
 
@@ -280,27 +293,35 @@ class WorldDisturbances:
     cost as much as the physics step.
     """
     z_axis = zx, zy, zz = self._z_axis_view.tolist()
-    force = [0.0, 0.0, 0.0]
+    force_x = force_y = force_z = 0.0
     if self._rotor_drag_n_per_m_s > 0:
       # The free joint's linear velocity: the body origin's, world frame.
-      air = (self._linear_velocity_view - self._wind_view).tolist()
-      force = rotor_drag_force(air, z_axis, self._rotor_drag_n_per_m_s)
+      air = [v - w for v, w in zip(self._linear_velocity_view.tolist(),
+                                   self._wind_view.tolist())]
+      force_x, force_y, force_z = rotor_drag_force(
+          air, z_axis, self._rotor_drag_n_per_m_s)
     if not self._ground_effect:
-      return force + [0.0, 0.0, 0.0]
+      return [force_x, force_y, force_z, 0.0, 0.0, 0.0]
     cx, cy, cz = self._centre_view.tolist()
     floor_m, radius_m = self._floor_height_m, self._rotor_radius_m
+    min_height_m = GROUND_EFFECT_MIN_HEIGHT_PER_RADIUS * radius_m
     total_n = arm_x = arm_y = arm_z = 0.0
     for actuator_force, gear, (rx, ry, rz) in zip(
         self._rotor_forces(), self._thrust_gear, self._rotor_positions()):
+      # `ground_effect_gain(rz - floor_m, radius_m)`, written out: the call
+      # would cost a third of the loop.
+      height_m = rz - floor_m
+      if height_m < min_height_m:
+        height_m = min_height_m
       extra_n = actuator_force * gear * (
-          ground_effect_gain(rz - floor_m, radius_m) - 1.0)
+          1.0 / (1.0 - (radius_m / (4.0 * height_m)) ** 2) - 1.0)
       total_n += extra_n
       arm_x += extra_n * (rx - cx)
       arm_y += extra_n * (ry - cy)
       arm_z += extra_n * (rz - cz)
     # Each rotor's extra thrust e_i z at r_i: the moment is (sum e_i r_i) x z.
-    return [force[0] + total_n * zx, force[1] + total_n * zy,
-            force[2] + total_n * zz, arm_y * zz - arm_z * zy,
+    return [force_x + total_n * zx, force_y + total_n * zy,
+            force_z + total_n * zz, arm_y * zz - arm_z * zy,
             arm_z * zx - arm_x * zz, arm_x * zy - arm_y * zx]
 
 

@@ -158,6 +158,29 @@ def test_gusts_have_the_presets_sigma_and_time_constant():
   assert correlation == pytest.approx(math.exp(-1), abs=0.05)
 
 
+def test_wind_batches_are_the_step_by_step_recursion():
+  # A batch of steps at a time gives, bit for bit, each step's
+  # a g + k n on the stream's draws in order, plus the mean.
+  sigma, tau_s, dt_s = 0.5, 2.0, 0.02
+  wind = disturbances.Wind(1.5, sigma, tau_s, np.random.RandomState(4), dt_s,
+                           batch=7)
+  stream = np.random.RandomState(4)
+  heading = stream.uniform(0.0, 2.0 * np.pi)
+  mean = (1.5 * np.array([math.cos(heading), math.sin(heading), 0.0])).tolist()
+  scale = sigma * np.array([1.0, 1.0, disturbances.GUST_VERTICAL_SIGMA_RATIO])
+  gust = (scale * stream.standard_normal(3)).tolist()
+  decay = math.exp(-dt_s / tau_s)
+  kick = (scale * math.sqrt(1.0 - decay ** 2)).tolist()
+  assert wind.velocity_list_m_s == [m + g for m, g in zip(mean, gust)]
+  for n in stream.standard_normal((3, 7, 3)).reshape(21, 3).tolist():
+    gust = [decay * g + k * x for g, k, x in zip(gust, kick, n)]
+    wind.step()
+    expected = [m + g for m, g in zip(mean, gust)]
+    assert wind.velocity_list_m_s == expected
+    assert wind.velocity_m_s.tobytes() == np.array(expected).tobytes()
+    assert wind.velocity_row_m_s.tobytes() == np.array(expected).tobytes()
+
+
 def test_rotor_drag_opposes_the_airspeed_in_the_rotor_plane():
   env = _load(dict(base='ideal', rotor_drag_n_per_m_s=0.4))
   physics, task = env.physics, env.task
