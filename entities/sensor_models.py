@@ -15,26 +15,24 @@ of samples at a time (`Block`), so a reading costs one or two operations.
 
 import abc
 import functools
+import itertools
 import statistics
 
 import numpy as np
 
 
 class Block:
-  """Rows of precomputed noise, refilled `size` at a time by `fill(size)`."""
+  """Rows of precomputed noise, refilled `size` at a time by `fill(size)`.
+
+  `take()` gives the next row (a view into the block: use it, do not keep
+  it). The first block is filled at the first take, each next one when
+  the last is used up: `fill` draws when one draw at a time would have.
+  """
 
   def __init__(self, fill, size=256):
-    self._fill, self._size = fill, size
-    self._rows, self._next = None, size
-
-  def take(self):
-    """The next row (a view into the block: use it, do not keep it)."""
-    if self._next == self._size:
-      self._rows = self._fill(self._size)
-      self._next = 0
-    row = self._rows[self._next]
-    self._next += 1
-    return row
+    # An iterator's `__next__`: no Python frame per row.
+    self.take = itertools.chain.from_iterable(
+        map(fill, itertools.repeat(size))).__next__
 
 
 class SensorModel(abc.ABC):

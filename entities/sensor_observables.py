@@ -114,12 +114,29 @@ class SensorReading(observable.MJCFFeature):
     # Composer's, with the corruptor and the read in one closure: the
     # updater calls it every control step, where each extra Python call
     # costs about as much as the corruptor's arithmetic.
-    read, corruptor = self._callable(physics), self._corruptor
+    corruptor = self._corruptor
     if not corruptor:
-      return read
+      return self._callable(physics)
+    sensors = self._sensors(physics)
+    if isinstance(sensors, slice):
+      # The corruptor reads the sensors in place: every noise model here
+      # returns a new array and keeps none of its input.
+      view = physics.data.ptr.sensordata[sensors]
+      return lambda: corruptor(view, random_state=random_state)
+    read = self._callable(physics)
     return lambda: corruptor(read(), random_state=random_state)
 
   def _callable(self, physics):
+    sensors = self._sensors(physics)
+    # A view of the whole array, made once: `data.sensordata` makes a new
+    # one at each access.
+    sensordata = physics.data.ptr.sensordata
+    if isinstance(sensors, slice):
+      return lambda: sensordata[sensors].copy()
+    return lambda: sensordata[sensors]  # Fancy indexing: a copy.
+
+  def _sensors(self, physics):
+    """The sensors' indices into `sensordata`: a slice where contiguous."""
     sensors = self._mjcf_element
     sensors = sensors if isinstance(sensors, (list, tuple)) else [sensors]
     model = physics.model
@@ -127,9 +144,6 @@ class SensorReading(observable.MJCFFeature):
         np.arange(model.sensor_adr[i], model.sensor_adr[i] + model.sensor_dim[i])
         for i in (physics.bind(s).element_id for s in sensors)])
     start, stop = int(indices[0]), int(indices[-1]) + 1
-    # A view of the whole array, made once: `data.sensordata` makes a new
-    # one at each access.
-    sensordata = physics.data.ptr.sensordata
     if np.array_equal(indices, np.arange(start, stop)):
-      return lambda: sensordata[start:stop].copy()
-    return lambda: sensordata[indices]
+      return slice(start, stop)
+    return indices

@@ -1,4 +1,5 @@
-"""The camera noise model's tables against its formula, pixel by pixel."""
+"""The sensor noise models against their formulas: the camera's tables pixel by
+pixel, the small sensors' blocks of draws row by row."""
 
 import numpy as np
 import pytest
@@ -31,3 +32,30 @@ def test_colour_frames_are_the_formulas(seed):
     normals = models[1]._noise.standard_normal(value.shape)  # pylint: disable=protected-access
     expected = _formula(value, models[1].gains, sigma_levels, normals)
     np.testing.assert_array_equal(models[0](value), expected)
+
+
+def test_blocks_give_the_draws_in_order_and_draw_only_when_due():
+  draws = []
+
+  def fill(size):
+    rows = np.arange(len(draws) * 3, (len(draws) + size) * 3.0).reshape(-1, 3)
+    draws.extend(rows.tolist())
+    return rows
+
+  block = sensor_models.Block(fill, size=4)
+  assert not draws  # Nothing drawn before the first take.
+  taken = [block.take().tolist() for _ in range(9)]
+  assert taken == draws[:9] and len(draws) == 12
+
+
+def test_additive_noise_is_the_stream_in_blocks_and_leaves_its_input():
+  model = sensor_models.AdditiveNoise(np.random.RandomState(5), 3, 0.1, 0.2)
+  stream = np.random.RandomState(5)
+  bias = 0.2 * stream.standard_normal(3)
+  value = np.array([1.0, -2.0, 3.0])
+  for block in range(2):
+    errors = bias + 0.1 * stream.standard_normal((256, 3))
+    for row in errors[:256 if block == 0 else 5]:
+      reading = model(value)
+      assert reading.tobytes() == (value + row).tobytes()
+  assert value.tolist() == [1.0, -2.0, 3.0]
