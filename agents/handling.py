@@ -66,7 +66,7 @@ class PayloadHandling:
         self._abort(time_s, 'no_time_to_grasp_again')
         return
       # Re-align from above with fresh detections, then try again.
-      self._align(time_s, self.payload, self._end_state())
+      self._align(time_s, self._payload_as_last_seen(), self._end_state())
 
   def _step_lift(self, time_s, tip_forces_n):
     """Trial lift and carry check (0), up (1); or set down (2), open (3).

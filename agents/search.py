@@ -32,6 +32,8 @@ it was the one nearest the nominal pickup: a distractor lying nearer the
 centre than the payload would be taken for it.
 """
 
+import dataclasses
+
 import numpy as np
 
 from agents import trajectory
@@ -291,6 +293,19 @@ class PayloadSearch:
                                        self._end_state().yaw_rad)
     self._set_deadline()
     return True
+
+  def _payload_as_last_seen(self):
+    """The accepted payload, moved to its newest frame if that lies more
+    than `catch_reaim_m` from it: a payload caught rolling (random_any
+    1129109883 realistic: 12 cm under the descent) is not looked for again
+    where it lay before the descent."""
+    if self._last_sighting is None:
+      return self.payload
+    seen_xy = self._last_sighting[1]
+    if np.linalg.norm(seen_xy - self.payload.position_xy_m) <= (
+        self._p.catch_reaim_m):
+      return self.payload
+    return dataclasses.replace(self.payload, position_xy_m=seen_xy)
 
   def _leave_circle_to_follow(self, time_s):
     """Leaves the scouting circle for a payload seen rolling (whose frames

@@ -273,3 +273,21 @@ def test_a_payload_rolling_slowly_under_a_descent_is_caught(calibration):
   goal = planner.reference(grasp_s).position[:2]
   assert goal[1] > 0.06  # Moved after it; it stopped at 0.12.
   assert abs(goal[1] - 0.12) < planner.parameters.catch_reaim_m + 0.02
+
+
+def test_a_failed_grasp_looks_again_where_the_payload_was_last_seen(
+    calibration):
+  """Caught rolling 12 cm under the descent and missed: the re-alignment
+  goes over its newest frame, not where it lay when it was accepted; a
+  frame within a few cm leaves the accepted payload as it is."""
+  planner = planner_lib.MissionPlanner(calibration)
+  planner.start(0.0, np.array([0.0, 0.0, 0.565]), BRIEF)
+  planner.payload = PayloadEstimate(
+      position_xy_m=np.array([2.0, 0.0]), width_m=0.18, length_m=0.27,
+      height_m=0.18, shape='cylinder', yaw_rad=0.1, pixel_area=300.0)
+  planner._last_sighting = (17.9, np.array([2.0, -0.12]))
+  moved = planner._payload_as_last_seen()
+  np.testing.assert_allclose(moved.position_xy_m, (2.0, -0.12))
+  assert (moved.width_m, moved.yaw_rad) == (0.18, 0.1)
+  planner._last_sighting = (17.9, np.array([2.0, -0.02]))
+  assert planner._payload_as_last_seen() is planner.payload
