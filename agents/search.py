@@ -5,7 +5,10 @@ it. The payload's own frames of the last seconds (`payload_motion`) fit
 its velocity, and:
   - a payload seen rolling is not descended on (`_follow_payload`): the
     vehicle moves over where it will be, or waits over it, until it
-    stops; a descent already begun is broken off (`_payload_moved_off`);
+    stops; a descent already begun goes on if it rolls slowly, aimed
+    where its frames put it (`_catch_rolling`), and is broken off
+    otherwise (`_payload_moved_off`); a grasp missed on it looks again
+    over its newest frame (`_payload_as_last_seen`);
   - one lost from view, or one a scouting circle did not find, is looked
     for by a survey from higher up (`survey_for_payload`, which the relay
     may call too), over where it was going: from 2.5 m the down camera
@@ -24,8 +27,9 @@ simulator's truth in a scratch script, five cylinders stopped at |y|
 2.78-2.92 m and one against the barrier) are cut by the wall's depth in
 the view and not taken; there the open members, reaching 0.66 m, could not
 get round them anyway, and the refusal is right. A cylinder that rolls for
-many seconds is followed until the grasp and the rest of the mission no
-longer fit (`no_time_to_grasp`).
+many seconds, faster than a descent can catch (random_any 3314071947 and
+1421912839 realistic: 0.14-0.22 m/s), is followed until the grasp and the
+rest of the mission no longer fit (`no_time_to_grasp`).
 
 Until a payload has moved, it is the object nearest the search centre, as
 it was the one nearest the nominal pickup: a distractor lying nearer the
