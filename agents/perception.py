@@ -102,19 +102,27 @@ class FloorView:
   which project floor points back into the image. `tilt_correction_rad` is
   how far the fit turned the pose estimate.
 
-  `points_m`, `height_m` and `floor` are whole-frame arrays computed when
-  first read, from the fit's camera-relative points (`relative_m`), plane
-  and levelling rotation: the floor-height estimate reads only the centre,
-  every down frame.
+  `relative_m`, `points_m`, `height_m` and `floor` are whole-frame arrays
+  computed when first read, from the depth, the pose estimate's camera axes,
+  the plane and the levelling rotation: the floor-height estimate reads only
+  the centre, every down frame, and the fit only every third pixel.
   """
   sigma_m: np.ndarray
   centre_m: np.ndarray
   camera_to_world: np.ndarray
   tilt_correction_rad: float
   near: np.ndarray  # (H, W) bool: depth below MAX_FLOOR_RANGE_M.
-  relative_m: np.ndarray  # (H, W, 3) points from the camera, world axes.
+  depth_m: np.ndarray  # (H, W) the frame's depth.
+  unit_rays: np.ndarray  # (H, W, 3) camera-frame rays at unit depth.
+  estimated_camera_to_world: np.ndarray  # The pose estimate's camera axes.
   plane: np.ndarray  # z = a x + b y + c, relative to the camera.
   level: np.ndarray  # The rotation taking the plane's normal onto +z.
+
+  @functools.cached_property
+  def relative_m(self):
+    """(H, W, 3) points from the camera, world axes (the pose estimate's)."""
+    return _relative_points(self.depth_m, self.unit_rays,
+                            self.estimated_camera_to_world)
 
   @functools.cached_property
   def points_m(self):
@@ -151,13 +159,16 @@ def see_floor(depth_m, camera, body_position, body_quaternion,
                                                    camera.width_px)
   centre, camera_to_world = camera_pose(camera, body_position,
                                         body_quaternion)
-  # Points relative to the camera centre, in world axes.
-  relative = (depth[..., None] * _unit_depth_rays(camera)) @ camera_to_world.T
+  rays = _unit_depth_rays(camera)
   sigma = depth_sigma_m(depth, depth_noise_m_per_m2)
   # The plane is fitted to every third pixel each way (about 1400 of
   # them, plenty for three numbers); `FloorView.floor` marks it in full.
+  # Their points relative to the camera centre, in world axes, are those of
+  # the whole frame's (`FloorView.relative_m`) at these pixels.
   sample = (slice(1, None, FIT_STRIDE), slice(1, None, FIT_STRIDE))
-  rel, sig = relative[sample].reshape(-1, 3), sigma[sample].ravel()
+  rel = _relative_points(depth[sample], rays[sample],
+                         camera_to_world).reshape(-1, 3)
+  sig = sigma[sample].ravel()
   in_range = depth[sample].ravel() < MAX_FLOOR_RANGE_M
   floor = in_range & (np.abs(rel[:, 2] + centre[2])
                       < FLOOR_SEARCH_M + FLOOR_SIGMAS * sig)
@@ -187,8 +198,17 @@ def see_floor(depth_m, camera, body_position, body_quaternion,
   return FloorView(sigma_m=sigma, centre_m=corrected_centre,
                    camera_to_world=level @ camera_to_world,
                    tilt_correction_rad=tilt,
-                   near=depth < MAX_FLOOR_RANGE_M,
-                   relative_m=relative, plane=plane, level=level)
+                   near=depth < MAX_FLOOR_RANGE_M, depth_m=depth,
+                   unit_rays=rays, estimated_camera_to_world=camera_to_world,
+                   plane=plane, level=level)
+
+
+def _relative_points(depth_m, unit_rays, camera_to_world):
+  """Points (..., 3) of pixels' depths along their rays, from the camera in
+  world axes. Each point is one row's product whatever the pixels around it
+  (BLAS's kernel per row, checked on 300 random frames and poses of either
+  camera), so the fit's sample equals the whole frame's at its pixels."""
+  return (depth_m[..., None] * unit_rays) @ camera_to_world.T
 
 
 def _rotation_onto_z(normal):
