@@ -52,8 +52,12 @@ class Quintic:
     v0 = np.append(start.velocity, 0.0)
     a0 = np.append(start.acceleration, 0.0)
     p1 = np.append(goal_position, goal_yaw)
-    self._c = _quintic_coefficients(p0, v0, a0, p1, np.zeros(4), np.zeros(4),
-                                    self.duration_s)
+    coefficients = _quintic_coefficients(p0, v0, a0, p1, np.zeros(4),
+                                         np.zeros(4), self.duration_s)
+    # Per coordinate, as floats: `sample` evaluates its polynomials on
+    # Python floats, elementwise the same arithmetic as numpy's on 4-vectors
+    # at a fraction of the calls.
+    self._coordinates = coefficients.T.tolist()
     self.goal = rest(goal_position, goal_yaw)
 
   @property
@@ -62,11 +66,13 @@ class Quintic:
 
   def sample(self, time_s):
     t = min(max(time_s - self.start_time_s, 0.0), self.duration_s)
-    c = self._c
-    p = c[0] + t * (c[1] + t * (c[2] + t * (c[3] + t * (c[4] + t * c[5]))))
-    v = c[1] + t * (2 * c[2] + t * (3 * c[3] + t * (4 * c[4] + t * 5 * c[5])))
-    a = 2 * c[2] + t * (6 * c[3] + t * (12 * c[4] + t * 20 * c[5]))
-    return State(p[:3], v[:3], a[:3], float(p[3]))
+    p, v, a = [], [], []
+    for c0, c1, c2, c3, c4, c5 in self._coordinates:
+      p.append(c0 + t * (c1 + t * (c2 + t * (c3 + t * (c4 + t * c5)))))
+      v.append(c1 + t * (2 * c2 + t * (3 * c3 + t * (4 * c4 + t * 5 * c5))))
+      a.append(2 * c2 + t * (6 * c3 + t * (12 * c4 + t * 20 * c5)))
+    return State(np.array(p[:3]), np.array(v[:3]), np.array(a[:3]),
+                 float(p[3]))
 
 
 def duration_for(distance_m, max_speed_m_s, max_accel_m_s2, minimum_s=1.0):
