@@ -208,7 +208,10 @@ def mixer_matrix(calibration):
 
 def quaternion_to_euler(quaternion):
   """Roll, pitch, yaw (Z-Y-X) of a body->world quaternion (w, x, y, z)."""
-  w, x, y, z = _floats(quaternion)
+  return _euler_of_floats(*_floats(quaternion))
+
+
+def _euler_of_floats(w, x, y, z):
   roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
   pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
   yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
@@ -247,15 +250,19 @@ def saturate_rotors(allocation, thrust_n, torques_nm, max_thrust_n,
   window_low = min(max(thrust_window_n[0], 0.0), most)
   window_high = max(min(thrust_window_n[1], most), window_low)
   scale = 1.0
-  for s_i, d_i in zip(share, attitude):
+  # Each rotor's d / s and u_max / s, divided once (the same quotients the
+  # pairs below compare).
+  ratios = [d / s for s, d in zip(share, attitude)]
+  reaches = [max_thrust_n / s for s in share]
+  for s_i, d_i, ratio_i in zip(share, attitude, ratios):
     if d_i < 0.0 and -d_i * scale > window_high * s_i:
       scale = window_high * s_i / -d_i
     if d_i > 0.0 and d_i * scale > max_thrust_n - window_low * s_i:
       scale = (max_thrust_n - window_low * s_i) / d_i
-    for s_j, d_j in zip(share, attitude):
-      gap = d_j / s_j - d_i / s_i
-      if gap * scale > max_thrust_n / s_j:
-        scale = max_thrust_n / s_j / gap
+    for ratio_j, reach_j in zip(ratios, reaches):
+      gap = ratio_j - ratio_i
+      if gap * scale > reach_j:
+        scale = reach_j / gap
   attitude_saturated = scale < 1.0
   if attitude_saturated:
     attitude = [scale * d for d in attitude]
@@ -356,7 +363,8 @@ class FlightController:
     rvx, rvy, rvz = _floats(reference.velocity)
     rax, ray, raz = _floats(reference.acceleration)
     p, q, r = _floats(body_rates)
-    roll, pitch, yaw = quaternion_to_euler(quaternion)
+    w, x, y, z = _floats(quaternion)
+    roll, pitch, yaw = _euler_of_floats(w, x, y, z)
     mass = max(self._mass_kg + extra_mass_kg, 0.1 * self._mass_kg)
     integral = self._integral
 
@@ -410,7 +418,6 @@ class FlightController:
     self._last_reference_accel = (rax, ray)
 
     # Collective thrust: vertical force over the body z's vertical share.
-    w, x, y, z = _floats(quaternion)
     tilt_cosine = max(1.0 - 2.0 * (x * x + y * y), _MIN_TILT_COSINE)
     thrust = mass * (lift + unknown_weight) / tilt_cosine
 
@@ -484,7 +491,13 @@ def _closing_speed(error, velocity_error):
 
 
 def _clip(value, limit):
-  return min(max(value, -limit), limit)
+  # min(max(value, -limit), limit) spelled as the builtins compare (each
+  # keeps its first argument unless the second is strictly beyond it): the
+  # same result in every case, without their two calls.
+  low = -limit
+  if low > value:
+    value = low
+  return limit if limit < value else value
 
 
 def _clip_norm(x, y, limit):
