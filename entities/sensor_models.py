@@ -49,6 +49,15 @@ class SensorModel(abc.ABC):
     from its own stream.
     """
 
+  def reader(self, sensors):
+    """A function of no arguments giving, at each call, `self(sensors)`:
+    the reading of `sensors`, an array the simulator updates in place.
+
+    A model returns a new array and keeps none of its input, so it reads
+    the sensors in place, without a copy.
+    """
+    return lambda: self(sensors)
+
 
 def white_noise_sigma(noise_density, sample_period_s):
   """Standard deviation of one sample of white noise of a given density.
@@ -70,6 +79,10 @@ class AdditiveNoise(SensorModel):
 
   def __call__(self, value, random_state=None):
     return value + self._errors.take()
+
+  def reader(self, sensors):
+    take = self._errors.take  # `__call__` without its frame.
+    return lambda: sensors + take()
 
 
 class GaussMarkovBias:
@@ -119,6 +132,10 @@ class PositionEstimate(SensorModel):
   def __call__(self, value, random_state=None):
     return value + self._errors.take()
 
+  def reader(self, sensors):
+    take = self._errors.take  # `__call__` without its frame.
+    return lambda: sensors + take()
+
 
 def quaternion_multiply(q, r):
   """Hamilton products of (..., 4) arrays of (w, x, y, z) quaternions."""
@@ -166,6 +183,10 @@ class AttitudeNoise(SensorModel):
     # A unit quaternion times a unit quaternion: unit, to rounding.
     return self._errors.take() @ value
 
+  def reader(self, sensors):
+    take = self._errors.take  # `__call__` without its frame.
+    return lambda: take() @ sensors
+
 
 def quantize(value, resolution):
   """`value` rounded to a multiple of `resolution` (as it is if 0)."""
@@ -187,6 +208,10 @@ class ForcePads(SensorModel):
     noisy = quantize(value + self._noise.take(), self._resolution_n)
     return np.maximum(noisy, 0.0)
 
+  def reader(self, sensors):
+    take, resolution_n = self._noise.take, self._resolution_n
+    return lambda: np.maximum(quantize(sensors + take(), resolution_n), 0.0)
+
 
 class Encoder(SensorModel):
   """An absolute encoder: the reading in whole quanta."""
@@ -197,6 +222,12 @@ class Encoder(SensorModel):
 
   def __call__(self, value, random_state=None):
     return quantize(value, self._resolution)
+
+  def reader(self, sensors):
+    resolution = self._resolution
+    if resolution <= 0:  # Exact: a copy, never the simulator's array.
+      return sensors.copy
+    return lambda: quantize(sensors, resolution)
 
 
 # The noise sigma of a camera is stated at mid-grey, where half its variance

@@ -15,6 +15,8 @@ import numpy as np
 from dm_control.composer.observation import observable
 from dm_control.mujoco import engine
 
+from entities import sensor_models
+
 COLOUR, DEPTH = 'colour', 'depth'
 
 
@@ -118,11 +120,11 @@ class SensorReading(observable.MJCFFeature):
     if not corruptor:
       return self._callable(physics)
     sensors = self._sensors(physics)
-    if isinstance(sensors, slice):
-      # The corruptor reads the sensors in place: every noise model here
-      # returns a new array and keeps none of its input.
-      view = physics.data.ptr.sensordata[sensors]
-      return lambda: corruptor(view, random_state=random_state)
+    if (isinstance(sensors, slice)
+        and isinstance(corruptor, sensor_models.SensorModel)):
+      # The project's noise models read the sensors in place, and draw from
+      # their own streams, not from `random_state`.
+      return corruptor.reader(physics.data.ptr.sensordata[sensors])
     read = self._callable(physics)
     return lambda: corruptor(read(), random_state=random_state)
 

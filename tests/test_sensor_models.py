@@ -59,3 +59,29 @@ def test_additive_noise_is_the_stream_in_blocks_and_leaves_its_input():
       reading = model(value)
       assert reading.tobytes() == (value + row).tobytes()
   assert value.tolist() == [1.0, -2.0, 3.0]
+
+
+def _small_sensor_models(seed):
+  random_state = np.random.RandomState(seed)
+  return [
+      (sensor_models.AdditiveNoise(random_state, 3, 0.1, 0.2), 3),
+      (sensor_models.PositionEstimate(random_state, 0.01, 0.02, 30.0, 0.02), 3),
+      (sensor_models.AttitudeNoise(random_state, 0.01), 4),
+      (sensor_models.ForcePads(random_state, 4, 0.05, 0.01), 4),
+      (sensor_models.Encoder(random_state, 0.002), 4),
+      (sensor_models.Encoder(random_state, 0.0), 4)]
+
+
+def test_readers_read_in_place_what_the_models_give():
+  # Two models drawn alike: one called on copies, one reading an array
+  # that changes in place under it.
+  for (called, dim), (reading, _) in zip(_small_sensor_models(6),
+                                         _small_sensor_models(6)):
+    sensors = np.zeros(dim)
+    read = reading.reader(sensors)
+    for step in range(300):  # Past a block's refill.
+      sensors[:] = np.sin(np.arange(dim) + 0.1 * step)
+      expected = called(sensors.copy())
+      reading_now = read()
+      assert reading_now.tobytes() == expected.tobytes()
+      assert reading_now is not sensors
