@@ -138,17 +138,14 @@ class Wind:
     """`velocity_m_s` as a list of three floats."""
     return list(self._rows[self._next - 1])
 
-  @property
-  def velocity_row_m_s(self):
-    """`velocity_m_s`, a view that the next `step` may overwrite: copy it
-    out, do not keep it."""
-    return self._array[self._next - 1]
-
   def step(self):
-    """Advances the gusts by one step of `dt_s`."""
+    """Advances the gusts by one step of `dt_s`; returns `velocity_m_s`
+    as a view that a later step may overwrite (copy it out, do not keep
+    it)."""
     if self._next == len(self._rows):
       self._step_batch()
     self._next += 1
+    return self._array[self._next - 1]
 
   def _step_batch(self):
     """The next `batch` steps, each a step of the recursion on the stream's
@@ -277,8 +274,7 @@ class WorldDisturbances:
     if data is not self._bound_data:
       self._bind_data(data)
     if self._wind:
-      self._wind.step()
-      self._wind_view[:] = self._wind.velocity_row_m_s
+      self._wind_view[:] = self._wind.step()
     if self._noisy_gears is not None:
       gear, self._thrust_gear = self._noisy_gears.next()
       self._gear[:] = gear

@@ -174,11 +174,11 @@ def test_wind_batches_are_the_step_by_step_recursion():
   assert wind.velocity_list_m_s == [m + g for m, g in zip(mean, gust)]
   for n in stream.standard_normal((3, 7, 3)).reshape(21, 3).tolist():
     gust = [decay * g + k * x for g, k, x in zip(gust, kick, n)]
-    wind.step()
+    row = wind.step()
     expected = [m + g for m, g in zip(mean, gust)]
+    assert row.tobytes() == np.array(expected).tobytes()
     assert wind.velocity_list_m_s == expected
     assert wind.velocity_m_s.tobytes() == np.array(expected).tobytes()
-    assert wind.velocity_row_m_s.tobytes() == np.array(expected).tobytes()
 
 
 def test_rotor_drag_opposes_the_airspeed_in_the_rotor_plane():
