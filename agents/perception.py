@@ -22,6 +22,7 @@ Heights above the floor then come from depth alone, whatever the colours.
 
 import dataclasses
 import functools
+import math
 
 import numpy as np
 
@@ -46,7 +47,10 @@ FIT_STRIDE = 3
 
 def rotation_from_quaternion(quaternion):
   """The rotation matrix of a unit quaternion (w, x, y, z)."""
-  w, x, y, z = np.asarray(quaternion, dtype=float) / np.linalg.norm(quaternion)
+  # Its arithmetic on Python floats: numpy's scalars give the same values
+  # at several times the cost.
+  w, x, y, z = (np.asarray(quaternion, dtype=float)
+                / np.linalg.norm(quaternion)).tolist()
   return np.array([
       [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
       [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
@@ -213,8 +217,12 @@ def _relative_points(depth_m, unit_rays, camera_to_world):
 
 def _rotation_onto_z(normal):
   """The smallest rotation taking the unit vector `normal` onto +z."""
-  axis = np.cross(normal, [0.0, 0.0, 1.0])
-  sin = np.linalg.norm(axis)
+  # np.cross(normal, e_z)'s products and differences, on floats; the norm
+  # np.linalg.norm's own dot (a fused sum in BLAS) without its dispatch.
+  n0, n1, n2 = normal.tolist()
+  axis = np.array([n1 * 1.0 - n2 * 0.0, n2 * 0.0 - n0 * 1.0,
+                   n0 * 0.0 - n1 * 0.0])
+  sin = math.sqrt(float(axis.dot(axis)))
   cos = normal[2]
   if sin < 1e-12:
     return np.eye(3)
