@@ -8,6 +8,9 @@ import os
 import subprocess
 import sys
 
+import numpy as np
+
+from morph_tasks import registry
 from morph_tasks.apps import bench
 from morph_tasks.apps import bench_mission
 from morph_tasks import transport
@@ -91,3 +94,15 @@ def test_patches_are_undone():
     assert Owner.extra == 1
   assert Owner().method() == 'original'
   assert not hasattr(Owner, 'extra')
+
+
+def test_instrumented_flight_charges_every_corruptor_to_sensor_noise():
+  env = registry.load('paper_box', seed=0, conditions='realistic')
+  timer = bench_mission.SplitTimer()
+  with bench_mission.patched(bench_mission._instrumentation(timer, env)):  # pylint: disable=protected-access
+    env.reset()
+    at_reset = timer.calls.get('sensor_noise', 0)
+    env.step(np.zeros(5))
+  # The 8 small sensors' noise models each read once a control step (the
+  # cameras are not due in the first one).
+  assert timer.calls['sensor_noise'] - at_reset == 8

@@ -19,6 +19,7 @@ import numpy as np
 from dm_control.composer.observation.observable import base as observable_base
 from dm_control.composer.observation.observable import mjcf as observable_mjcf
 
+from entities import sensor_observables
 from morph_tasks import registry
 from morph_tasks import runner
 
@@ -192,6 +193,19 @@ def _instrumentation(timer, env):
 
   patches[(observable_base.Observable, 'observation_callable')] = (
       observation_callable)
+
+  sensor_callable = sensor_observables.SensorReading.observation_callable
+
+  def sensor_observation_callable(self, physics, random_state=None):
+    # SensorReading's own, which hands a noise model the sensors to read in
+    # place (`SensorModel.reader`): a corrupted reading is timed whole as
+    # sensor noise, its read of a view being next to nothing.
+    reading = sensor_callable(self, physics, random_state)
+    return timer.wrap('sensor_noise' if self.corruptor else 'observations',
+                      reading)
+
+  patches[(sensor_observables.SensorReading, 'observation_callable')] = (
+      sensor_observation_callable)
   for module in (perception_payload, perception_passage, perception_marker):
     for name in dir(module):
       if name.startswith('detect_') and callable(getattr(module, name)):
