@@ -40,10 +40,10 @@ from agents.scripted import ScriptedAgent
 @dataclasses.dataclass(frozen=True)
 class RelayParameters:
   """How the payloads share the zone and how the vehicle flies back."""
-  # The payloads lie side by side across the zone (along y), this far
-  # apart (as the relay tasks' zones are sized, `registry.
-  # RELAY_PAYLOAD_SPACING_M`): two 0.3 m either side of its centre, clear
-  # of the tips that release the other.
+  # The payloads lie side by side across the zone (along y, or turned
+  # towards the wind: `slot_line_rad`), this far apart (as the relay
+  # tasks' zones are sized, `registry.RELAY_PAYLOAD_SPACING_M`): two 0.3 m
+  # either side of its centre, clear of the tips that release the other.
   slot_spacing_m: float = 0.6
   # Back through the passage: the speed and acceleration of the flight
   # (members closed and nothing carried, the planner's free flight), and a
