@@ -218,13 +218,6 @@ class StateEstimator:
     self._phi = np.eye(_N)
     self._phi[_P, _V] = np.eye(3) * dt
     self._phi[_TH, _BG] = -np.eye(3) * dt
-    self._phi_t = self._phi.T  # A view: it follows the blocks set below.
-    # The flat indices of the blocks `_predict` sets each step, in the order
-    # it lists their values: P-TH, P-BA, V-TH, V-BA (rows of each), TH-TH.
-    self._phi_varying = np.ravel_multi_index(np.concatenate([
-        np.indices((3, 3)).reshape(2, -1) + np.array([[rows], [columns]])
-        for rows, columns in ((0, 6), (0, 12), (3, 6), (3, 12), (6, 6))],
-        axis=1), (_N, _N))
     self._h = np.zeros((12, _N))
     self._h[0:3, _P] = np.eye(3)
     self._h[3:6, _V] = np.eye(3)
@@ -329,11 +322,9 @@ class StateEstimator:
     nominal = self._nominal.copy()
     for before, after in itertools.pairwise(self._samples):
       self._predict(nominal, before, after)
+    covariance = self._covariance.copy()
     if len(self._samples) > 1:
-      covariance = (self._covariance
-                    + self._process_noise_of_steps[len(self._samples) - 1])
-    else:
-      covariance = self._covariance.copy()
+      covariance += self._process_noise_of_steps[len(self._samples) - 1]
     if self._exact_pose:
       nominal.position, nominal.velocity = position.tolist(), velocity.tolist()
       nominal.quaternion = quaternion.tolist()
@@ -395,17 +386,16 @@ class StateEstimator:
     nominal.quaternion = q1
     if covariance is None:
       return
-    rotated_skew = (np.array(m).reshape(3, 3) @ np.array(
-        [[0.0, -sz, sy], [sz, 0.0, -sx], [-sy, sx, 0.0]])).ravel().tolist()
-    # The blocks that change, written in one scatter: their products are
-    # elementwise, the same on floats as numpy's (the matrix products,
-    # whose summation BLAS orders its own way, stay numpy's).
-    r = _rotation_floats(step)
-    self._phi.flat[self._phi_varying] = (
-        [-half * v for v in rotated_skew] + [-half * v for v in m]
-        + [-dt * v for v in rotated_skew] + [-dt * v for v in m]
-        + [r[0], r[3], r[6], r[1], r[4], r[7], r[2], r[5], r[8]])
-    np.matmul(self._phi @ covariance, self._phi_t, out=covariance)
+    mean_rotation = np.array(m).reshape(3, 3)
+    rotated_skew = mean_rotation @ np.array(
+        [[0.0, -sz, sy], [sz, 0.0, -sx], [-sy, sx, 0.0]])
+    phi = self._phi  # The constant blocks are set once, in __init__.
+    phi[_P, _TH] = -half * rotated_skew
+    phi[_P, _BA] = -half * mean_rotation
+    phi[_V, _TH] = -dt * rotated_skew
+    phi[_V, _BA] = -dt * mean_rotation
+    phi[_TH, _TH] = np.array(_rotation_floats(step)).reshape(3, 3).T
+    covariance[:] = phi @ covariance @ phi.T
     covariance += self._process_noise
 
   def _update(self, position, velocity, quaternion, sample):
@@ -442,8 +432,8 @@ class StateEstimator:
     c = correction.tolist()
     x.position = [a + b for a, b in zip(x.position, c[0:3])]
     x.velocity = [a + b for a, b in zip(x.velocity, c[3:6])]
-    x.quaternion = _normalized_floats(_multiply_floats(
-        x.quaternion, _exp_floats(*c[6:9])))
+    x.quaternion = _normalized(np.array(_multiply_floats(
+        x.quaternion, _exp_floats(*c[6:9])))).tolist()
     x.gyro_bias = [a + b for a, b in zip(x.gyro_bias, c[9:12])]
     x.accel_bias = [a + b for a, b in zip(x.accel_bias, c[12:15])]
     x.external_accel = [a + b for a, b in zip(x.external_accel, c[15:18])]
@@ -510,14 +500,6 @@ class FloorHeightBias:
 
 def _normalized(q):
   return q / math.sqrt(float(q @ q))
-
-
-def _normalized_floats(q):
-  """`_normalized` of a list: the norm's sum of squares stays numpy's dot
-  (BLAS fuses its multiply-adds, Python would round each product)."""
-  array = np.array(q)
-  norm = math.sqrt(float(array @ array))
-  return [v / norm for v in q]
 
 
 def _quat_log(q):
