@@ -250,8 +250,7 @@ def saturate_rotors(allocation, thrust_n, torques_nm, max_thrust_n,
   window_low = min(max(thrust_window_n[0], 0.0), most)
   window_high = max(min(thrust_window_n[1], most), window_low)
   scale = 1.0
-  # Each rotor's d / s and u_max / s, divided once (the same quotients the
-  # pairs below compare).
+  # Each rotor's d / s and u_max / s, divided once for all the pairs.
   ratios = [d / s for s, d in zip(share, attitude)]
   reaches = [max_thrust_n / s for s in share]
   for s_i, d_i, ratio_i in zip(share, attitude, ratios):
@@ -491,9 +490,8 @@ def _closing_speed(error, velocity_error):
 
 
 def _clip(value, limit):
-  # min(max(value, -limit), limit) spelled as the builtins compare (each
-  # keeps its first argument unless the second is strictly beyond it): the
-  # same result in every case, without their two calls.
+  # min(max(value, -limit), limit) as the builtins compare it, in every
+  # case, without their two calls.
   low = -limit
   if low > value:
     value = low
