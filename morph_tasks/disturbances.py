@@ -198,8 +198,9 @@ class WorldDisturbances:
     # Views into the model: written in place every control step.
     self._wind_view = model.opt.wind
     # The rotors' gears: a view into the model if their ids are contiguous.
+    self._gear_in_model = isinstance(self._actuator_ids, slice)
     self._gear = (model.actuator_gear[self._actuator_ids]
-                  if isinstance(self._actuator_ids, slice)
+                  if self._gear_in_model
                   else np.zeros_like(self._nominal_gear))
     self._gear_factor = np.zeros((len(self._nominal_gear), 1))
     self._nominal_thrust_gear = self._nominal_gear[:, 2].tolist()
@@ -252,7 +253,7 @@ class WorldDisturbances:
 
   def _write_gear(self, model):
     """Puts `_gear` into the model, where it is not a view into it already."""
-    if not isinstance(self._actuator_ids, slice):
+    if not self._gear_in_model:
       model.actuator_gear[self._actuator_ids] = self._gear
 
   def _bind_data(self, data):
@@ -278,7 +279,8 @@ class WorldDisturbances:
     if self._noisy_gears is not None:
       gear, self._thrust_gear = self._noisy_gears.next()
       self._gear[:] = gear
-      self._write_gear(physics.model.ptr)
+      if not self._gear_in_model:
+        self._write_gear(physics.model.ptr)
     if self._applies_force:
       self._wrench_view[:] = self._body_wrench()
 

@@ -84,11 +84,6 @@ class _DelayedReading(obs_buffer.Buffer):
     self._pending = collections.deque(
         (o.arrival, o.value) for o in buffer._pending_deque)  # pylint: disable=protected-access
 
-  def _deliver(self, timestamp):
-    pending = self._pending
-    while pending and pending[0][0] <= timestamp:
-      self._arrived = pending.popleft()[1]
-
   def insert(self, timestamp, delay, value):
     # What has arrived is delivered at the next read, which is never earlier
     # than this reading's timestamp. A fixed delay on a schedule that moves
@@ -101,7 +96,10 @@ class _DelayedReading(obs_buffer.Buffer):
     self._pending.append((arrival, np.array(value)))
 
   def read(self, current_time):
-    self._deliver(current_time)
+    # Delivers what has arrived by now, the newest last.
+    pending = self._pending
+    while pending and pending[0][0] <= current_time:
+      self._arrived = pending.popleft()[1]
     return self._arrived.copy()
 
 
