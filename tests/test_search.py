@@ -210,16 +210,26 @@ def test_a_followed_payload_is_known_by_the_median_width_of_its_frames(
   assert width_m == pytest.approx(0.169)
   assert shape is None
 
-def test_a_descent_is_broken_off_when_the_payload_rolls_away_under_it(
-    calibration):
-  """Still until the first descent begins, then rolling 0.45 m: the cage
-  does not close on the old spot; it goes down again where it stopped."""
+
+def _rolling_once_descending(speed_m_s, duration_s):
+  """A payload at (2, 0) that rolls along +y at `speed_m_s` for
+  `duration_s` from the moment the first descent begins; and the dict
+  whose 'at' records that moment."""
   rolled = {'at': None}
   def payload_at(t, phase):
     if rolled['at'] is None and phase == 'descent':
       rolled['at'] = t
     start = np.inf if rolled['at'] is None else rolled['at']
-    return np.array([2.0, 0.15 * float(np.clip(t - start, 0.0, 3.0))])
+    return np.array(
+        [2.0, speed_m_s * float(np.clip(t - start, 0.0, duration_s))])
+  return payload_at, rolled
+
+
+def test_a_descent_is_broken_off_when_the_payload_rolls_away_under_it(
+    calibration):
+  """Still until the first descent begins, then rolling 0.45 m: the cage
+  does not close on the old spot; it goes down again where it stopped."""
+  payload_at, rolled = _rolling_once_descending(0.15, 3.0)
   planner, grasp_s = _fly_over_moving(calibration, payload_at,
                                       until_phase='grasp')
   assert planner.phase == 'grasp'
@@ -254,12 +264,7 @@ def test_a_payload_rolling_slowly_under_a_descent_is_caught(calibration):
   """Rolling 0.06 m/s for 2 s once the descent begins (a gust on a
   cylinder): the descent goes on, with no climb, and the cage closes over
   where the payload stopped, not where it lay."""
-  rolled = {'at': None}
-  def payload_at(t, phase):
-    if rolled['at'] is None and phase == 'descent':
-      rolled['at'] = t
-    start = np.inf if rolled['at'] is None else rolled['at']
-    return np.array([2.0, 0.06 * float(np.clip(t - start, 0.0, 2.0))])
+  payload_at, rolled = _rolling_once_descending(0.06, 2.0)
   references = []
   planner, grasp_s = _fly_over_moving(calibration, payload_at,
                                       until_phase='grasp',
