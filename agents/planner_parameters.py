@@ -69,6 +69,10 @@ class PlannerParameters:
   follow_lead_s: float = 1.5
   max_follow_lead_m: float = 0.5
   follow_distance_m: float = 0.15
+  # At rest up to `descend_aside_m` from below (farther than
+  # `follow_distance_m`), it is gone down to on a slant from where the
+  # vehicle hovers, with no move over it first (`search._descend_aside`).
+  descend_aside_m: float = 0.25
   follow_wait_s: float = 3.0
   max_follows: int = 12
   # Slower than `catch_speed_m_s`, a payload rolling under a descent is

@@ -154,6 +154,9 @@ class PayloadSearch:
       return self._find_again(time_s)
     ahead, moving = self._ahead(xy, velocity)
     here = self._end_state().position
+    if not self.surveying and not moving and self._descend_aside(xy, here):
+      self._waiting_over_s = None
+      return False
     if not self.surveying and np.linalg.norm(ahead - here[:2]) < (
         p.follow_distance_m):
       if not moving:
@@ -164,6 +167,26 @@ class PayloadSearch:
       if time_s - self._waiting_over_s < p.follow_wait_s:
         return True
     return self._move_over(time_s, ahead, p.alignment_height_m)
+
+  def _descend_aside(self, xy_m, here):
+    """Whether the descent may go down from `here` onto a payload at rest
+    at `xy_m`, off to one side, rather than after a move over it.
+
+    The follow leads a roller by its velocity, and one that slows and stops
+    is overshot (random_any 3314071947 and 1421912839 realistic: by 0.17 and
+    0.20 m, both refused for lack of time once the move back, the settle
+    and a new look over it were done). The camera places it from the side
+    as well as from above (its shadow is inverted for the view's slant),
+    and the cage, open far wider than the payload, goes down onto it on a
+    slant. Only away from a barrier or toward the payload's side of it:
+    the members open for where the payload lies, not for the start.
+    """
+    offset_m = float(np.linalg.norm(np.asarray(xy_m) - here[:2]))
+    if not self._p.follow_distance_m <= offset_m <= (
+        self._p.descend_aside_m):
+      return False
+    return (self._through or self.beliefs.passage_guess() is None
+            or xy_m[0] >= here[0])
 
   def _ahead(self, xy, velocity):
     """Where a payload at `xy` moving at `velocity` will be when the
