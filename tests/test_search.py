@@ -296,3 +296,29 @@ def test_a_failed_grasp_looks_again_where_the_payload_was_last_seen(
   assert (moved.width_m, moved.yaw_rad) == (0.18, 0.1)
   planner._last_sighting = (17.9, np.array([2.0, -0.02]))
   assert planner._payload_as_last_seen() is planner.payload
+
+
+@pytest.mark.parametrize('direction', [-1.0, 1.0])
+def test_a_payload_the_follow_overshot_is_gone_down_to_on_a_slant(
+    calibration, direction):
+  """Rolling 0.6 m along x at 0.15 m/s, then at rest: the follow, leading
+  it, overshoots. Rolled away from the barrier, the descent goes down onto
+  it from where the vehicle hovers, with no move back first; rolled toward
+  it, the members open for where it lies only once over it."""
+  stop_xy = np.array([2.0 + direction * 0.6, 0.0])
+  def payload_at(t, phase):
+    del phase
+    return np.array([2.0 + direction * 0.15 * float(np.clip(t - 11.0, 0.0,
+                                                             4.0)), 0.0])
+  references = []
+  planner, descent_s = _fly_over_moving(calibration, payload_at,
+                                        references=references)
+  p = planner.parameters
+  assert planner.phase == 'descent'
+  goal = planner.reference(descent_s + 10.0).position
+  np.testing.assert_allclose(goal[:2], stop_xy, atol=1e-6)
+  aside_m = np.linalg.norm(references[-1][:2] - stop_xy)
+  if direction < 0:
+    assert p.follow_distance_m <= aside_m <= p.descend_aside_m
+  else:
+    assert aside_m < 1e-6
