@@ -58,24 +58,18 @@ class Placement:
     keep the yaw).
 
     A lying cylinder rolls across its axis: set down along the wind's mean
-    direction (the estimator's external force over the scouting circles,
-    `search`), it is pushed along its length, where it does not roll (in
-    realistic trials, cylinders released across a steady wind rolled out
-    of the zone seconds after they had come to rest). The grasp faced the
-    payload's sides, so the axis lies along one of the members: its angle
-    in the body is the seen yaw less the grasp's. Of the two yaws that lay
-    it along the wind, the nearer to facing +x, the carry's yaw.
+    direction (`search.release_wind_rad`), it is pushed along its length,
+    where it does not roll (in realistic trials, cylinders released across
+    a steady wind rolled out of the zone seconds after they had come to
+    rest). Its angle in the body is the one seen at the grasp
+    (`axis_in_body_rad`). Of the two yaws that lay it along the wind, the
+    nearer to facing +x, the carry's yaw.
     """
-    wind = self._wind_accel_xy_m_s2
+    wind_rad = self.release_wind_rad()
     if (self.payload is None or self.payload.shape != 'cylinder'
-        or np.linalg.norm(wind) < self._p.release_wind_accel_m_s2):
+        or self.axis_in_body_rad is None or wind_rad is None):
       return None
-    quarter = np.pi / 2
-    seen_yaw = self.payload.yaw_rad
-    grasp_yaw = (seen_yaw + quarter / 2) % quarter - quarter / 2
-    axis_in_body = quarter * np.round((seen_yaw - grasp_yaw) / quarter)
-    return yaw_for_axis_along_rad(float(np.arctan2(wind[1], wind[0])),
-                                  axis_in_body, 0.0)
+    return yaw_for_axis_along_rad(wind_rad, self.axis_in_body_rad, 0.0)
 
   def _step_marker_look(self, time_s):
     p = self._p

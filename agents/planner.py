@@ -96,6 +96,7 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement,
 
   def reset(self):
     self.phase = None
+    self.time_s = 0.0  # The mission clock at the last step.
     self._segment = None
     self._phase_start_s = 0.0
     # What the cameras have shown, combined over frames.
@@ -116,6 +117,8 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement,
     # the pads of failed grasps told (`handling`).
     self.aim_correction_xy_m = np.zeros(2)
     self.grasp_record = None  # The force check at lift-off.
+    # A grasped cylinder's axis from the vehicle's x, as seen at the grasp.
+    self.axis_in_body_rad = None
     self.placements = 0
     self.abort_time_s = None
     self._deadline_s = np.inf
@@ -189,6 +192,7 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement,
   def step(self, time_s, payload_estimate, passage_estimate, tip_forces_n,
            marker_estimate=None, placement_error=None):
     """Advances the mission one control step; returns theta_m (rad)."""
+    self.time_s = time_s
     self.beliefs.add(payload_estimate, passage_estimate, marker_estimate,
                      placement_error)
     self._note_seen(payload_estimate, time_s)
@@ -369,6 +373,10 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement,
     if self._finished(time_s, settle_s=0.3):
       self.grasp_attempts += 1
       self.grasp.begin(time_s, self.payload.width_m)
+      # A follow does not turn the vehicle: the axis may lie aslant.
+      self.axis_in_body_rad = (
+          float(self.payload.yaw_rad - self._end_state().yaw_rad)
+          if self.payload.shape == 'cylinder' else None)
       self._enter('grasp', time_s, trajectory.Hold(self._end_state(), time_s))
 
   def _leave_pickup(self, time_s):

@@ -154,6 +154,13 @@ class PlannerParameters:
   # mean acceleration reads at least this (m/s^2); below, its direction is
   # not trusted and the yaw is kept.
   release_wind_accel_m_s2: float = 0.1
+  # Better than the circles' mean: the external acceleration over the
+  # hovers (the reference slower than `hover_speed_m_s`), once they add up
+  # to `wind_hover_s`, where it reads at least `min_hover_wind_accel_m_s2`
+  # (a calm day reads the estimator's model errors, under 0.1).
+  hover_speed_m_s: float = 0.05
+  wind_hover_s: float = 2.0
+  min_hover_wind_accel_m_s2: float = 0.15
   release_open_s: float = 0.8
   # Low over the zone, the payload is brought over the marker's centre
   # (where there is a marker to see): settled this long, then frames of the

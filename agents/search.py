@@ -49,6 +49,9 @@ class PayloadSearch:
     self.search_centre_xy_m = np.asarray(centre_xy_m, float)
     self.search_steps = 0
     self._wind_accel_xy_m_s2 = np.zeros(2)
+    # The external acceleration summed over the hovers (m/s), and their time.
+    self._hover_accel_sum_m_s = np.zeros(2)
+    self._hover_s = 0.0
     self._last_seen_xy_m = None
     self._sightings = []  # (time_s, x_m, y_m) of the payload's own frames.
     self._last_sighting = None  # The newest of them, however old.
@@ -65,14 +68,42 @@ class PayloadSearch:
   def observe_disturbance(self, external_accel_m_s2, dt_s):
     """The estimator's external acceleration, free of contact (m/s^2).
 
-    Averaged only over the scouting circles, where the vehicle's own drag
-    cancels over each turn and what stays is the wind's.
+    Averaged over the scouting circles, where the vehicle's own drag
+    cancels over each turn and what stays is the wind's: that names where
+    to search. Summed too over the hovers (the reference of the last step
+    at rest: no drag of the vehicle's own), for the wind's mean direction
+    at the release (`release_wind_rad`).
     """
+    accel_xy = np.asarray(external_accel_m_s2, float)[:2]
+    if np.linalg.norm(self.reference(self.time_s).velocity) < (
+        self._p.hover_speed_m_s):
+      self._hover_accel_sum_m_s += accel_xy * dt_s
+      self._hover_s += dt_s
     if self.phase != 'scouting':
       return
     weight = min(1.0, dt_s / self._p.wind_mean_time_s)
-    self._wind_accel_xy_m_s2 += weight * (
-        np.asarray(external_accel_m_s2, float)[:2] - self._wind_accel_xy_m_s2)
+    self._wind_accel_xy_m_s2 += weight * (accel_xy - self._wind_accel_xy_m_s2)
+
+  def release_wind_rad(self):
+    """The direction the wind blows to, for laying a cylinder along it
+    (None: no wind known to lay it along).
+
+    The mean over the hovers once they add up to `wind_hover_s`: the
+    scouting circles are two seconds, often less than one turn (random_any
+    2912056582 realistic: their mean pointed 35 degrees off the wind, the
+    hovers' within 3, and the cylinder released across it rolled 2 m out
+    of the zone). Short of that, or on a calm day (the estimator's model
+    errors read under 0.1 m/s^2), the circles' mean where it is strong.
+    """
+    p = self._p
+    if self._hover_s >= p.wind_hover_s:
+      mean = self._hover_accel_sum_m_s / self._hover_s
+      if np.linalg.norm(mean) >= p.min_hover_wind_accel_m_s2:
+        return float(np.arctan2(mean[1], mean[0]))
+    scouted = self._wind_accel_xy_m_s2
+    if np.linalg.norm(scouted) >= p.release_wind_accel_m_s2:
+      return float(np.arctan2(scouted[1], scouted[0]))
+    return None
 
   def _note_seen(self, payload_estimate, time_s):
     """Remembers where the payload was seen on the approach, scouting,

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from agents import planner as planner_lib
+from agents import trajectory
 from agents.perception_passage import PassageEstimate
 from agents.perception_payload import PayloadEstimate
 from entities.quadcopter import MorphingQuadcopter
@@ -322,3 +323,47 @@ def test_a_payload_the_follow_overshot_is_gone_down_to_on_a_slant(
     assert p.follow_distance_m <= aside_m <= p.descend_aside_m
   else:
     assert aside_m < 1e-6
+
+
+def _grasped_in_wind(calibration, circle_accel, hover_accel, payload_yaw_rad):
+  """A planner that saw `circle_accel` (m/s^2) over 2 s of its scouting
+  circle, moving, and `hover_accel` over 3 s of hovering, then began a
+  grasp at yaw 0 on a cylinder seen at `payload_yaw_rad` (as after a
+  follow, which does not turn the vehicle)."""
+  planner = planner_lib.MissionPlanner(calibration)
+  planner.start(0.0, np.array([0.0, 0.0, 0.565]), BRIEF)
+  planner.phase, planner.time_s = 'scouting', 1.0  # Climbing: not a hover.
+  for _ in range(100):
+    planner.observe_disturbance(circle_accel, DT_S)
+  planner.phase = 'descent'
+  planner._segment = trajectory.Hold(trajectory.rest((2.0, 0.0, 0.8)), 20.0)
+  planner.time_s = 20.0
+  for _ in range(150):
+    planner.observe_disturbance(hover_accel, DT_S)
+  planner.payload = PayloadEstimate(
+      position_xy_m=np.array([2.0, 0.0]), width_m=0.18, length_m=0.27,
+      height_m=0.18, shape='cylinder', yaw_rad=payload_yaw_rad,
+      pixel_area=300.0)
+  planner._step_descent(21.0, np.zeros(4))
+  assert planner.phase == 'grasp'
+  return planner
+
+
+def test_a_cylinder_is_released_along_the_wind_of_the_hovers(calibration):
+  """The circle's two seconds may point far off the wind (random_any
+  2912056582 realistic: 35 degrees, and the cylinder rolled out of the
+  zone); the hovers' mean names it. The axis is taken as the grasp saw it,
+  aslant of the members (0.4 rad): the yaw lays it along the wind (+x)."""
+  planner = _grasped_in_wind(calibration, (0.07, -0.12, 0.0),
+                             (0.4, 0.0, 0.0), 0.4)
+  assert planner.release_wind_rad() == pytest.approx(0.0, abs=1e-9)
+  assert planner._release_yaw_rad() == pytest.approx(-0.4)
+
+
+def test_on_a_calm_day_a_cylinder_is_released_as_it_is_carried(calibration):
+  """What a calm day's hovers and circle read (model errors) names no
+  wind: the carry's yaw is kept."""
+  planner = _grasped_in_wind(calibration, (0.05, 0.03, 0.0),
+                             (0.08, -0.05, 0.0), 0.4)
+  assert planner.release_wind_rad() is None
+  assert planner._release_yaw_rad() is None
