@@ -282,24 +282,27 @@ class WorldDisturbances:
       if not self._gear_in_model:
         self._write_gear(physics.model.ptr)
     if self._applies_force:
-      self._wrench_view[:] = self._body_wrench()
+      # Element by element: cheaper than converting a list into the view.
+      wrench = self._wrench_view
+      (wrench[0], wrench[1], wrench[2], wrench[3], wrench[4],
+       wrench[5]) = self._body_wrench()
 
   def _body_wrench(self):
     """Rotor drag and ground effect: (force, torque) at the body's centre.
 
     On plain floats: numpy's per-call overhead on 3- and 4-vectors would
-    cost as much as the physics step.
+    cost as much as the physics step. Six floats, a tuple.
     """
     z_axis = zx, zy, zz = self._z_axis_view.tolist()
     force_x = force_y = force_z = 0.0
     if self._rotor_drag_n_per_m_s > 0:
       # The free joint's linear velocity: the body origin's, world frame.
-      air = [v - w for v, w in zip(self._linear_velocity_view.tolist(),
-                                   self._wind_view.tolist())]
+      vx, vy, vz = self._linear_velocity_view.tolist()
+      wx, wy, wz = self._wind_view.tolist()
       force_x, force_y, force_z = rotor_drag_force(
-          air, z_axis, self._rotor_drag_n_per_m_s)
+          (vx - wx, vy - wy, vz - wz), z_axis, self._rotor_drag_n_per_m_s)
     if not self._ground_effect:
-      return [force_x, force_y, force_z, 0.0, 0.0, 0.0]
+      return force_x, force_y, force_z, 0.0, 0.0, 0.0
     cx, cy, cz = self._centre_view.tolist()
     floor_m, radius_m = self._floor_height_m, self._rotor_radius_m
     min_height_m = GROUND_EFFECT_MIN_HEIGHT_PER_RADIUS * radius_m
@@ -318,9 +321,9 @@ class WorldDisturbances:
       arm_y += extra_n * (ry - cy)
       arm_z += extra_n * (rz - cz)
     # Each rotor's extra thrust e_i z at r_i: the moment is (sum e_i r_i) x z.
-    return [force_x + total_n * zx, force_y + total_n * zy,
+    return (force_x + total_n * zx, force_y + total_n * zy,
             force_z + total_n * zz, arm_y * zz - arm_z * zy,
-            arm_z * zx - arm_x * zz, arm_x * zy - arm_y * zx]
+            arm_z * zx - arm_x * zz, arm_x * zy - arm_y * zx)
 
 
 def _reader(array, ids):
