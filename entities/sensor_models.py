@@ -20,6 +20,11 @@ import statistics
 
 import numpy as np
 
+# The attribute, set True on a function of no arguments, saying that each
+# call returns a new array that nothing else holds (composer's buffers copy
+# what they are given, in case it is a view of memory that changes).
+RETURNS_NEW_ARRAY = 'returns_new_array'
+
 
 class Block:
   """Rows of precomputed noise, refilled `size` at a time by `fill(size)`.
@@ -54,8 +59,16 @@ class SensorModel(abc.ABC):
     the reading of `sensors`, an array the simulator updates in place.
 
     A model returns a new array and keeps none of its input, so it reads
-    the sensors in place, without a copy.
+    the sensors in place, without a copy. Each call's array is new and
+    held by nothing else: the function says so (`RETURNS_NEW_ARRAY`), and
+    the observation updater keeps it without a copy of its own.
     """
+    read = self._reader(sensors)
+    setattr(read, RETURNS_NEW_ARRAY, True)
+    return read
+
+  def _reader(self, sensors):
+    """`reader`'s function, a model's own where it can skip a call."""
     return lambda: self(sensors)
 
 
@@ -80,7 +93,7 @@ class AdditiveNoise(SensorModel):
   def __call__(self, value, random_state=None):
     return value + self._errors.take()
 
-  def reader(self, sensors):
+  def _reader(self, sensors):
     take = self._errors.take  # `__call__` without its frame.
     return lambda: sensors + take()
 
@@ -132,7 +145,7 @@ class PositionEstimate(SensorModel):
   def __call__(self, value, random_state=None):
     return value + self._errors.take()
 
-  def reader(self, sensors):
+  def _reader(self, sensors):
     take = self._errors.take  # `__call__` without its frame.
     return lambda: sensors + take()
 
@@ -183,7 +196,7 @@ class AttitudeNoise(SensorModel):
     # A unit quaternion times a unit quaternion: unit, to rounding.
     return self._errors.take() @ value
 
-  def reader(self, sensors):
+  def _reader(self, sensors):
     take = self._errors.take  # `__call__` without its frame.
     return lambda: take() @ sensors
 
@@ -208,7 +221,7 @@ class ForcePads(SensorModel):
     noisy = quantize(value + self._noise.take(), self._resolution_n)
     return np.maximum(noisy, 0.0)
 
-  def reader(self, sensors):
+  def _reader(self, sensors):
     take, resolution_n = self._noise.take, self._resolution_n
     return lambda: np.maximum(quantize(sensors + take(), resolution_n), 0.0)
 
@@ -223,10 +236,10 @@ class Encoder(SensorModel):
   def __call__(self, value, random_state=None):
     return quantize(value, self._resolution)
 
-  def reader(self, sensors):
+  def _reader(self, sensors):
     resolution = self._resolution
     if resolution <= 0:  # Exact: a copy, never the simulator's array.
-      return sensors.copy
+      return lambda: sensors.copy()
     return lambda: quantize(sensors, resolution)
 
 

@@ -21,7 +21,9 @@ same random numbers), with less Python around them:
 - An observable whose buffer holds one reading, read without a buffer
   dimension (this project's environment strips it), keeps just that reading
   (and, with a delay and a regular plan, the readings on their way) instead
-  of composer's deques of in-flight observations.
+  of composer's deques of in-flight observations. Where the observable's
+  callable returns a new array each call (a noise model's reader says so),
+  the reading is kept without composer's copy.
 - `get_observation` reads a flat list made at reset.
 
 Written against dm_control 1.0.52's updater and buffer (setup.cfg pins it):
@@ -33,6 +35,8 @@ import collections
 import numpy as np
 from dm_control.composer.observation import obs_buffer
 from dm_control.composer.observation import updater as updater_lib
+
+from entities import sensor_models
 
 # Plans kept per shared cache before it is emptied: a memory bound only. A
 # fixed interval and delay give a few dozen situations at most.
@@ -63,6 +67,18 @@ class _LatestReading(obs_buffer.Buffer):
     return self._latest.copy()
 
 
+class _LatestNewReading(_LatestReading):
+  """`_LatestReading` of an observable whose callable returns a new array
+  that nothing else holds (`RETURNS_NEW_ARRAY`): kept as it is, the copy
+  composer's buffer makes would be a second one of the same numbers."""
+
+  def insert(self, timestamp, delay, value):
+    del timestamp
+    if delay != 0:
+      raise ValueError(f'a buffer without delay got delay={delay!r}')
+    self._latest = value
+
+
 class _DelayedReading(obs_buffer.Buffer):
   """A `Buffer` of size one, no buffer dimension, for a regular schedule.
 
@@ -72,12 +88,15 @@ class _DelayedReading(obs_buffer.Buffer):
   copy of the newest reading that has arrived (an inserted reading arrives
   `delay` steps after it was taken), else the padding (the first reading,
   or zeros). Pending readings as (arrival, value) pairs in order of
-  arrival, not composer's in-flight objects.
+  arrival, not composer's in-flight objects. With `new_arrays`, the
+  observable's callable returns a new array that nothing else holds
+  (`RETURNS_NEW_ARRAY`): it is kept without a copy.
   """
 
-  def __init__(self, buffer):
+  def __init__(self, buffer, new_arrays=False):
     super().__init__(buffer_size=1, shape=buffer.shape, dtype=buffer.dtype,
                      strip_singleton_buffer_dim=True)
+    self._new_arrays = new_arrays
     # Composer's buffer after the reset's first reading: what has arrived
     # (that reading, or the padding) and what is on its way.
     self._arrived = buffer._arrived_deque[-1].value  # pylint: disable=protected-access
@@ -93,7 +112,10 @@ class _DelayedReading(obs_buffer.Buffer):
       raise ValueError(f'a reading arriving at step {arrival} after one '
                        f'arriving at {self._pending[-1][0]}: the schedule is '
                        'not regular')
-    self._pending.append((arrival, np.array(value)))
+    # A copy, as composer's buffer makes, unless the value is a new array
+    # that nothing else holds.
+    self._pending.append(
+        (arrival, value if self._new_arrays else np.array(value)))
 
   def read(self, current_time):
     # Delivers what has arrived by now, the newest last.
@@ -130,12 +152,15 @@ class Updater(updater_lib.Updater):
       buffer = enabled.buffer
       if buffer._has_buffer_dim or enabled.buffer_size != 1:  # pylint: disable=protected-access
         continue
+      new_arrays = getattr(enabled.observation_callable,
+                           sensor_models.RETURNS_NEW_ARRAY, False)
       if enabled.delay == 0:
         # The reading the reset took, as composer's buffer holds it.
         latest = buffer._arrived_deque[-1].value  # pylint: disable=protected-access
-        enabled.buffer = _LatestReading(buffer, latest)
+        enabled.buffer = (_LatestNewReading if new_arrays
+                          else _LatestReading)(buffer, latest)
       elif kind is _REGULAR:
-        enabled.buffer = _DelayedReading(buffer)
+        enabled.buffer = _DelayedReading(buffer, new_arrays)
     self._flat = None if self._is_nested else [
         (name, enabled.buffer, enabled.observable.aggregator)
         for name, enabled in self._enabled_structure.items()]

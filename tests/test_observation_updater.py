@@ -16,6 +16,7 @@ from dm_control.composer import variation
 from dm_control.composer.observation import observable
 from dm_control.composer.observation import updater as composer_updater
 
+from entities import sensor_models
 from morph_tasks import observation_updater
 from morph_tasks import registry
 
@@ -68,12 +69,30 @@ def _observables():
       corrupted_delayed=dict(corruptor=_noisy, delay=2),
       summed=dict(buffer_size=4, aggregator='sum'),
   )
+  # Observables whose callable says it returns a new array each call (as
+  # the noise models' readers do), kept without a copy.
+  new_array_specs = collections.OrderedDict(
+      new_arrays={}, new_arrays_pose_like=dict(update_interval=5, delay=5))
   observables = collections.OrderedDict()
   for i, (name, kwargs) in enumerate(specs.items()):
     obs = observable.Generic(reading(i + 1), **kwargs)
     obs.enabled = True
     observables[name] = obs
+  for i, (name, kwargs) in enumerate(new_array_specs.items()):
+    obs = _NewArrays(reading(len(specs) + i + 1), **kwargs)
+    obs.enabled = True
+    observables[name] = obs
   return observables
+
+
+class _NewArrays(observable.Generic):
+  """A `Generic` observable whose callable says it returns new arrays."""
+
+  def observation_callable(self, physics, random_state=None):
+    read = super().observation_callable(physics, random_state)
+    new_array = lambda: read()  # A new array each call, `reading`'s.
+    setattr(new_array, sensor_models.RETURNS_NEW_ARRAY, True)
+    return new_array
 
 
 @pytest.mark.parametrize('strip', [True, False])
@@ -91,6 +110,12 @@ def test_synthetic_observables_read_the_same(strip, pad_with_initial_value):
     randoms.append(random_state)
   reference, lean = updaters
   assert type(lean) is not type(reference)
+  if strip:  # The buffers of one reading, the new arrays kept uncopied.
+    buffers = {name: enabled.buffer for name, enabled in
+               lean._enabled_structure.items()}  # pylint: disable=protected-access
+    assert type(buffers['new_arrays']) is observation_updater._LatestNewReading  # pylint: disable=protected-access
+    assert buffers['new_arrays_pose_like']._new_arrays  # pylint: disable=protected-access
+    assert not buffers['pose_like']._new_arrays  # pylint: disable=protected-access
   _assert_same(reference.get_observation(), lean.get_observation())
   for control_step in range(120):
     for updater, clock in zip(updaters, clocks):
@@ -98,6 +123,12 @@ def test_synthetic_observables_read_the_same(strip, pad_with_initial_value):
       for _ in range(STEPS_PER_CONTROL_STEP):
         clock.step += 1
         updater.update()
+    observation = lean.get_observation()
+    _assert_same(reference.get_observation(), observation)
+    # What is handed out is the reader's to change: no buffer shares it,
+    # and a second read gives the same.
+    for value in observation.values():
+      value += 1000.0
     _assert_same(reference.get_observation(), lean.get_observation())
     if control_step == 60:  # A new episode mid-way.
       for updater, clock, random_state in zip(updaters, clocks, randoms):

@@ -85,3 +85,17 @@ def test_readers_read_in_place_what_the_models_give():
       reading_now = read()
       assert reading_now.tobytes() == expected.tobytes()
       assert reading_now is not sensors
+
+
+def test_readers_return_a_new_array_each_call_and_say_so():
+  # The observation updater keeps a reader's array without a copy: each
+  # call's must be new, and held by neither the model nor the simulator.
+  for model, dim in _small_sensor_models(7):
+    sensors = np.linspace(-1.0, 1.0, dim)
+    read = model.reader(sensors)
+    assert getattr(read, sensor_models.RETURNS_NEW_ARRAY)
+    first, second = read(), read()
+    assert first is not second
+    assert not np.shares_memory(first, sensors)
+    assert not np.shares_memory(first, second)
+
