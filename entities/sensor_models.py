@@ -35,9 +35,11 @@ class Block:
   """
 
   def __init__(self, fill, size=256):
-    # An iterator's `__next__`: no Python frame per row.
+    # An iterator's `__next__`: no Python frame per row. Each block's rows
+    # are made into a list of views when it is filled, so a take is a list
+    # iterator's step, not an array iterator's new view.
     self.take = itertools.chain.from_iterable(
-        map(fill, itertools.repeat(size))).__next__
+        map(list, map(fill, itertools.repeat(size)))).__next__
 
 
 class SensorModel(abc.ABC):
