@@ -99,3 +99,37 @@ def test_readers_return_a_new_array_each_call_and_say_so():
     assert not np.shares_memory(first, sensors)
     assert not np.shares_memory(first, second)
 
+
+# Values where rounding and the pads' floor at zero can go wrong: signed
+# zeros, halves of a quantum (ties to even), just either side of them,
+# infinities, nan, and magnitudes past any fraction.
+_EDGES = np.array([
+    -0.0, 0.0, 0.005, -0.005, 0.015, -0.015, 0.025, -0.025, 0.0049999999,
+    -0.0050000001, 1e-320, -1e-320, np.inf, -np.inf, np.nan, 1e300, -1e300,
+    2.0 ** 53, 0.01, -0.01, 3.3, -3.3])
+
+
+def test_rint_on_floats_is_numpys():
+  values = np.concatenate([
+      _EDGES, np.arange(-200, 201) * 0.5,
+      np.random.RandomState(0).standard_normal(2000) * 10.0 ** np.arange(
+          -6, 14).repeat(100)])
+  for value in values.tolist():
+    assert np.float64(sensor_models._rint(value)).tobytes() == (  # pylint: disable=protected-access
+        np.rint(np.float64(value)).tobytes()), value
+
+
+@pytest.mark.parametrize('noise', [0.0, 0.003])
+def test_float_readers_match_the_models_at_the_edges(noise):
+  # Four pads and one encoder angle at a time, through every edge value.
+  pads = [sensor_models.ForcePads(np.random.RandomState(2), 4, noise, 0.01)
+          for _ in range(2)]
+  encoders = [sensor_models.Encoder(np.random.RandomState(2), 0.01)
+              for _ in range(2)]
+  pad_sensors, angle = np.zeros(4), np.zeros(1)
+  read_pads, read_angle = pads[1].reader(pad_sensors), encoders[1].reader(angle)
+  for start in range(len(_EDGES)):
+    pad_sensors[:] = np.roll(_EDGES, -start)[:4]
+    angle[:] = _EDGES[start]
+    assert read_pads().tobytes() == pads[0](pad_sensors.copy()).tobytes()
+    assert read_angle().tobytes() == encoders[0](angle.copy()).tobytes()
