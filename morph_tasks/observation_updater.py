@@ -179,7 +179,17 @@ class Updater(updater_lib.Updater):
           enabled.update_schedule.append((counter + steps - i,
                                           updater_lib.DEFAULT_DELAY))
       elif kind is _REGULAR:
-        _plan_regular(enabled, counter, steps)
+        # `_plan` for an interval and a delay that are plain numbers (no
+        # variation to draw) where no update can go unseen (nothing to
+        # drop): the schedule is extended with those numbers directly.
+        # Written out here: the call would cost as much as the loop.
+        schedule = enabled.update_schedule
+        interval, delay = enabled.update_interval, enabled.delay
+        last_scheduled_step = schedule[-1][0] if schedule else counter
+        max_step = counter + 2 * steps
+        while last_scheduled_step < max_step:
+          last_scheduled_step += interval
+          schedule.append((last_scheduled_step, delay))
       elif kind is _FIXED:
         self._planned(enabled, counter, steps)
       else:
@@ -250,19 +260,6 @@ def _plan_kind(enabled, steps):
   if enabled.buffer_size == 1 and interval % steps == 0:
     return _REGULAR
   return _FIXED
-
-
-def _plan_regular(enabled, counter, steps):
-  """`_plan` for a `_REGULAR` observable: its interval and delay are plain
-  numbers (no variation to draw) and no update can go unseen (nothing to
-  drop), so the schedule is extended with those numbers directly."""
-  schedule = enabled.update_schedule
-  interval, delay = enabled.update_interval, enabled.delay
-  last_scheduled_step = schedule[-1][0] if schedule else counter
-  max_step = counter + 2 * steps
-  while last_scheduled_step < max_step:
-    last_scheduled_step += interval
-    schedule.append((last_scheduled_step, delay))
 
 
 def _plan(enabled, counter, steps):
