@@ -202,7 +202,10 @@ class PayloadHandling:
     self._stage = 2
 
   def _landing_site(self):
-    """Short of the pickup, or beyond the zone once through the passage."""
+    """Short of the pickup, or beyond the zone once through the passage;
+    moved back (or on) to where the open members clear what the down camera
+    saw on the floor and the pillars seen, if anything is near
+    (`floor_map`)."""
     if self._through:
       x, y = (self._brief.drop_xy_m if self.drop_target_xy_m is None
               else self.drop_target_xy_m)
@@ -210,6 +213,9 @@ class PayloadHandling:
     else:
       x, y = self._brief.pickup_xy_m
       x -= self._p.landing_offset_m
+    x, y = self.floor_map.landing_site(
+        (x, y), 1 if self._through else -1, self._calibration.open_reach_m,
+        blocked=lambda xy: self.avoidance.near_seen(xy, 0.0))
     return np.array([x, y, self._p.alignment_height_m])
 
   def _around_fraction(self, estimate):

@@ -83,18 +83,22 @@ class PayloadEstimate:
 
 def detect_payload(image, depth_m, camera, body_position, body_quaternion,
                    pickup_xy_m, depth_noise_m_per_m2=0.0,
-                   image_noise_levels=0.0, pose_sigma_m=0.0, like=None):
+                   image_noise_levels=0.0, pose_sigma_m=0.0, like=None,
+                   floor_map=None):
   """The object nearest the nominal pickup, or None if it is not wholly seen.
 
   `pose_sigma_m` is the pose estimate's horizontal error from one frame to
   the next; it moves the whole view, so it adds to the position's sigma.
   `like` (width_m, shape, tolerance): only an object of that shape and a
   width within that fraction of it may be the payload (`nearest_object`).
+  `floor_map` (a `floor_map.FloorMap`), if given, is shown the frame too.
   """
   frame = perception.see_floor(depth_m, camera, body_position,
                                body_quaternion, depth_noise_m_per_m2)
   if frame is None:
     return None
+  if floor_map is not None:
+    floor_map.observe(frame)
   objects, cut = detect_objects(image, frame, camera, image_noise_levels)
   payload = nearest_object(objects, cut, pickup_xy_m, like)
   if payload is None or not pose_sigma_m:

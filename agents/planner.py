@@ -24,6 +24,7 @@ import numpy as np
 
 from agents import avoidance as avoidance_lib
 from agents import beliefs as beliefs_lib
+from agents import floor_map as floor_map_lib
 from agents import grasp as grasp_lib
 from agents import handling
 from agents import placement
@@ -101,6 +102,8 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement,
     self._phase_start_s = 0.0
     # What the cameras have shown, combined over frames.
     self.beliefs = beliefs_lib.Beliefs(self._p)
+    # What stands on the floor, for a landing clear of it (`handling`).
+    self.floor_map = floor_map_lib.FloorMap()
     self._look_started_s = None  # When the current wait for frames began.
     self._surveys = 0
     self._payload_looks = 0

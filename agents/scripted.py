@@ -292,7 +292,8 @@ class ScriptedAgent:
               image, depth, camera, position, quaternion,
               self.planner.payload_search_xy_m,
               image_noise_levels=sheet.camera_noise_sigma_levels,
-              like=self.planner.payload_like, **noise)
+              like=self.planner.payload_like,
+              floor_map=self.planner.floor_map, **noise)
     if self.planner.wants_obstacle_frames():
       image = obs[_OBS + 'front_camera']
       if self._is_new_frame(image, 'front', time_s):

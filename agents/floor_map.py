@@ -1,0 +1,162 @@
+"""What the down camera has shown on the floor, and a landing site clear of it.
+
+A refusal lands on the open members, whose tips reach 0.66 m from the axis;
+a crate, a distractor or the payload within that reach is touched on the way
+down. The down camera's frames (`perception.see_floor`) are binned into
+cells of the floor: a cell is seen when floor pixels fall in it, and
+occupied when enough of a frame's pixels stand above the floor there (a
+crate, a distractor, a payload; a wall or a barrier's foot too). Pixels
+nearer the camera than the vehicle's own members can be are left out, so the
+members are never taken for an obstacle. The map is what the agent saw,
+never what the simulator holds; a payload that rolled leaves its old cells
+occupied too, which only makes the landing more careful.
+
+The landing site is the planner's nominal one while nothing occupied lies
+within the open reach and a margin of it. Otherwise it is the nearest spot,
+on the side the vehicle came from, that is clear of everything seen by that
+much and whose surroundings the camera has seen; if there is none, the one
+with the most room.
+"""
+
+import dataclasses
+
+import numpy as np
+
+# Cell keys: x and y cell indices packed into one integer.
+_KEY_SPAN = 1 << 20
+_KEY_OFFSET = _KEY_SPAN // 2
+
+
+@dataclasses.dataclass(frozen=True)
+class FloorMapParameters:
+  cell_m: float = 0.1
+  # Crates stand 0.1-0.22 m, payloads and distractors 0.05 m and more; the
+  # floor fit's error and the depth noise are below this (and these sigmas).
+  min_height_m: float = 0.05
+  height_sigmas: float = 4.0
+  # A cell is occupied with this many raised pixels in one frame: a lone
+  # noisy depth is not an obstacle.
+  min_cell_pixels: int = 3
+  # The members' tips lie at most 0.76 m from the down camera along its
+  # axis (closed); nearer than this, a pixel may be the vehicle's own.
+  min_depth_m: float = 0.85
+  # A new frame is binned once the camera moved this far since the last one
+  # binned (or climbed or sank by as much): hovering adds nothing new.
+  update_every_m: float = 0.25
+  # Clear of the open reach by this much (tracking and the pose estimate's
+  # error, and a cell's half diagonal).
+  margin_m: float = 0.15
+  # Landing spots tried: a grid of this step, this far from the nominal site
+  # at most.
+  step_m: float = 0.1
+  max_shift_m: float = 2.0
+
+
+class FloorMap:
+  """Seen and occupied cells of the floor, from down-camera frames."""
+
+  def __init__(self, parameters=FloorMapParameters()):
+    self._p = parameters
+    self.reset()
+
+  def reset(self):
+    self._seen = set()
+    self._occupied = set()
+    self._last_centre_m = None
+    self._occupied_xy_m = None  # Cell centres (N, 2), once asked for.
+
+  def observe(self, frame):
+    """Bins a `perception.FloorView`, unless the camera barely moved."""
+    p = self._p
+    centre = np.asarray(frame.centre_m, float)
+    if (self._last_centre_m is not None and np.linalg.norm(
+        centre - self._last_centre_m) < p.update_every_m):
+      return
+    self._last_centre_m = centre
+    far = frame.near & (frame.depth_m > p.min_depth_m)
+    points = frame.points_m
+    raised = far & (frame.height_m > np.maximum(
+        p.min_height_m, p.height_sigmas * frame.sigma_m))
+    self._seen.update(self._keys(points[frame.floor & far]).tolist())
+    keys, counts = np.unique(self._keys(points[raised]), return_counts=True)
+    self._occupied.update(keys[counts >= p.min_cell_pixels].tolist())
+    self._occupied_xy_m = None
+
+  def _keys(self, points_m):
+    cells = np.floor(points_m[:, :2] / self._p.cell_m).astype(np.int64)
+    return (cells[:, 0] + _KEY_OFFSET) * _KEY_SPAN + cells[:, 1] + _KEY_OFFSET
+
+  def _centre_of(self, keys):
+    keys = np.asarray(keys, np.int64)
+    cells = np.stack([keys // _KEY_SPAN, keys % _KEY_SPAN], -1) - _KEY_OFFSET
+    return (cells + 0.5) * self._p.cell_m
+
+  @property
+  def occupied_xy_m(self):
+    """Centres (N, 2) of the cells where something stands above the floor."""
+    if self._occupied_xy_m is None:
+      self._occupied_xy_m = self._centre_of(sorted(self._occupied)).reshape(
+          -1, 2)
+    return self._occupied_xy_m
+
+  def room_m(self, xy_m):
+    """How far (m) from `xy_m` (..., 2) the nearest occupied cell's edge
+    lies (inf when nothing is occupied)."""
+    xy = np.asarray(xy_m, float)
+    occupied = self.occupied_xy_m
+    if not occupied.size:
+      return np.full(xy.shape[:-1], np.inf)
+    gaps = np.linalg.norm(xy[..., None, :] - occupied, axis=-1).min(axis=-1)
+    return gaps - self._p.cell_m / np.sqrt(2)
+
+  def seen_around(self, xy_m, radius_m):
+    """Whether every cell within `radius_m` of `xy_m` has been seen (its
+    floor, or something standing on it)."""
+    c = self._p.cell_m
+    centre = np.floor(np.asarray(xy_m, float) / c).astype(int)
+    span = int(np.ceil(radius_m / c)) + 1
+    for i in range(-span, span + 1):
+      for j in range(-span, span + 1):
+        cell = centre + (i, j)
+        if np.linalg.norm((cell + 0.5) * c - xy_m) > radius_m:
+          continue
+        key = int((cell[0] + _KEY_OFFSET) * _KEY_SPAN + cell[1]
+                  + _KEY_OFFSET)
+        if key not in self._seen and key not in self._occupied:
+          return False
+    return True
+
+  def landing_site(self, nominal_xy_m, away_sign, reach_m, blocked=None):
+    """Where to land on members that reach `reach_m` from the axis.
+
+    `nominal_xy_m` is kept while nothing seen is within the reach and the
+    margin of it; otherwise the nearest spot with that room, no nearer the
+    pickup or the passage than the nominal one (x moves only by
+    `away_sign`: -1 back toward the start, +1 on beyond the zone) and
+    whose surroundings were seen; without one, the spot with the most room.
+    `blocked(xy_m)`, if given, says whether a spot is near something else
+    seen (pillars, by the front camera).
+    """
+    if away_sign not in (-1, 1):
+      raise ValueError(f'away_sign={away_sign!r} must be -1 or +1')
+    p = self._p
+    nominal = np.asarray(nominal_xy_m, float)
+    needed_m = reach_m + p.margin_m
+    blocked = blocked or (lambda xy: False)
+    if self.room_m(nominal) >= needed_m and not blocked(nominal):
+      return nominal
+    n = int(round(p.max_shift_m / p.step_m))
+    dx, dy = np.meshgrid(np.arange(0, n + 1) * away_sign, np.arange(-n, n + 1),
+                         indexing='ij')
+    offsets = np.stack([dx.ravel(), dy.ravel()], -1) * p.step_m
+    offsets = offsets[np.linalg.norm(offsets, axis=1) <= p.max_shift_m + 1e-9]
+    # Nearest first; among equals, the smaller sideways shift, then +y.
+    order = np.lexsort((-offsets[:, 1], np.abs(offsets[:, 1]),
+                        np.linalg.norm(offsets, axis=1).round(6)))
+    candidates = nominal + offsets[order]
+    room = self.room_m(candidates)
+    for xy, room_m in zip(candidates, room):
+      if (room_m >= needed_m and not blocked(xy)
+          and self.seen_around(xy, needed_m)):
+        return xy
+    return candidates[int(np.argmax(room))]
