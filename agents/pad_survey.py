@@ -110,6 +110,7 @@ class PadSurvey:
   payload = None
   passage = None
   payload_like = None  # Any object: the one nearest the pad is its payload.
+  floor_map = None  # It never lands: what stands on the floor is not kept.
 
   def __init__(self, calibration, planner_parameters, briefs, home_position,
                time_s, wind, survey_parameters=SurveyParameters()):
