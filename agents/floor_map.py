@@ -99,43 +99,46 @@ class FloorMap:
           -1, 2)
     return self._occupied_xy_m
 
-  def room_m(self, xy_m):
+  def room_m(self, xy_m, unseen_within_m=None):
     """How far (m) from `xy_m` (..., 2) the nearest occupied cell's edge
-    lies (inf when nothing is occupied)."""
+    lies (inf when nothing is); with `unseen_within_m`, the nearest cell
+    not seen either, if one lies that near (room beyond is not needed)."""
     xy = np.asarray(xy_m, float)
-    occupied = self.occupied_xy_m
-    if not occupied.size:
+    cells = self.occupied_xy_m
+    if unseen_within_m is not None:
+      cells = np.concatenate([cells, self._unseen_xy_m(xy.reshape(-1, 2),
+                                                       unseen_within_m)])
+    if not cells.size:
       return np.full(xy.shape[:-1], np.inf)
-    gaps = np.linalg.norm(xy[..., None, :] - occupied, axis=-1).min(axis=-1)
+    gaps = np.linalg.norm(xy[..., None, :] - cells, axis=-1).min(axis=-1)
     return gaps - self._p.cell_m / np.sqrt(2)
 
-  def seen_around(self, xy_m, radius_m):
-    """Whether every cell within `radius_m` of `xy_m` has been seen (its
-    floor, or something standing on it)."""
+  def _unseen_xy_m(self, xy_m, span_m):
+    """Centres (N, 2) of the cells neither seen nor occupied within the
+    box of the points `xy_m` (M, 2) and `span_m` about it."""
     c = self._p.cell_m
-    centre = np.floor(np.asarray(xy_m, float) / c).astype(int)
-    span = int(np.ceil(radius_m / c)) + 1
-    for i in range(-span, span + 1):
-      for j in range(-span, span + 1):
-        cell = centre + (i, j)
-        if np.linalg.norm((cell + 0.5) * c - xy_m) > radius_m:
-          continue
-        key = int((cell[0] + _KEY_OFFSET) * _KEY_SPAN + cell[1]
-                  + _KEY_OFFSET)
-        if key not in self._seen and key not in self._occupied:
-          return False
-    return True
+    span = span_m + c
+    lo = np.floor((xy_m.min(axis=0) - span) / c).astype(int)
+    hi = np.floor((xy_m.max(axis=0) + span) / c).astype(int)
+    i, j = np.meshgrid(np.arange(lo[0], hi[0] + 1),
+                       np.arange(lo[1], hi[1] + 1), indexing='ij')
+    keys = ((i.ravel() + _KEY_OFFSET) * _KEY_SPAN + j.ravel() + _KEY_OFFSET)
+    known = self._seen | self._occupied
+    unseen = np.array([k not in known for k in keys.tolist()], bool)
+    return self._centre_of(keys[unseen]).reshape(-1, 2)
 
   def landing_site(self, nominal_xy_m, away_sign, reach_m, blocked=None):
-    """Where to land on members that reach `reach_m` from the axis.
+    """Where to land on members that reach `reach_m` from the axis, and the
+    room (m) known to be free about it.
 
     `nominal_xy_m` is kept while nothing seen is within the reach and the
-    margin of it; otherwise the nearest spot with that room, no nearer the
+    margin of it; otherwise the nearest spot known to be free that far
+    (clear of everything seen, and its surroundings seen), no nearer the
     pickup or the passage than the nominal one (x moves only by
-    `away_sign`: -1 back toward the start, +1 on beyond the zone) and
-    whose surroundings were seen; without one, the spot with the most room.
-    `blocked(xy_m)`, if given, says whether a spot is near something else
-    seen (pillars, by the front camera).
+    `away_sign`: -1 back toward the start, +1 on beyond the zone); without
+    one, the spot with the most room known to be free. `blocked(xy_m)`, if
+    given, says whether a spot is near something else seen (pillars, by
+    the front camera).
     """
     if away_sign not in (-1, 1):
       raise ValueError(f'away_sign={away_sign!r} must be -1 or +1')
@@ -143,8 +146,9 @@ class FloorMap:
     nominal = np.asarray(nominal_xy_m, float)
     needed_m = reach_m + p.margin_m
     blocked = blocked or (lambda xy: False)
-    if self.room_m(nominal) >= needed_m and not blocked(nominal):
-      return nominal
+    room = float(self.room_m(nominal))
+    if room >= needed_m and not blocked(nominal):
+      return nominal, room
     n = int(round(p.max_shift_m / p.step_m))
     dx, dy = np.meshgrid(np.arange(0, n + 1) * away_sign, np.arange(-n, n + 1),
                          indexing='ij')
@@ -154,9 +158,8 @@ class FloorMap:
     order = np.lexsort((-offsets[:, 1], np.abs(offsets[:, 1]),
                         np.linalg.norm(offsets, axis=1).round(6)))
     candidates = nominal + offsets[order]
-    room = self.room_m(candidates)
-    for xy, room_m in zip(candidates, room):
-      if (room_m >= needed_m and not blocked(xy)
-          and self.seen_around(xy, needed_m)):
-        return xy
-    return candidates[int(np.argmax(room))]
+    known_room = self.room_m(candidates, unseen_within_m=needed_m)
+    known_room[[bool(blocked(xy)) for xy in candidates]] = -np.inf
+    free = np.nonzero(known_room >= needed_m)[0]
+    best = free[0] if free.size else int(np.argmax(known_room))
+    return candidates[best], float(known_room[best])

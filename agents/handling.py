@@ -213,7 +213,7 @@ class PayloadHandling:
     else:
       x, y = self._brief.pickup_xy_m
       x -= self._p.landing_offset_m
-    x, y = self.floor_map.landing_site(
+    (x, y), _ = self.floor_map.landing_site(
         (x, y), 1 if self._through else -1, self._calibration.open_reach_m,
         blocked=lambda xy: self.avoidance.near_seen(xy, 0.0))
     return np.array([x, y, self._p.alignment_height_m])
