@@ -43,13 +43,16 @@ class FloorMapParameters:
   # A new frame is binned once the camera moved this far since the last one
   # binned (or climbed or sank by as much): hovering adds nothing new.
   update_every_m: float = 0.25
-  # Clear of the open reach by this much (tracking and the pose estimate's
-  # error, and a cell's half diagonal).
-  margin_m: float = 0.15
+  # Clear of the open reach by this much: the landing's tracking and the
+  # pose estimate's error, where the points were seen and where it lands.
+  margin_m: float = 0.08
   # Landing spots tried: a grid of this step, this far from the nominal site
   # at most.
   step_m: float = 0.1
   max_shift_m: float = 2.0
+  # Landing with the members partly closed (where no spot leaves the open
+  # reach room), the tips stand at least this far from the axis.
+  min_stance_radius_m: float = 0.3
 
 
 class FloorMap:
@@ -59,11 +62,16 @@ class FloorMap:
     self._p = parameters
     self.reset()
 
+  @property
+  def parameters(self):
+    return self._p
+
   def reset(self):
     self._seen = set()
-    self._occupied = set()
+    # Occupied cells: the box (x0, y0, x1, y1) of the raised points in each.
+    self._occupied = {}
     self._last_centre_m = None
-    self._occupied_xy_m = None  # Cell centres (N, 2), once asked for.
+    self._boxes_m = None  # The boxes as an (N, 4) array, once asked for.
 
   def observe(self, frame):
     """Bins a `perception.FloorView`, unless the camera barely moved."""
@@ -78,44 +86,59 @@ class FloorMap:
     raised = far & (frame.height_m > np.maximum(
         p.min_height_m, p.height_sigmas * frame.sigma_m))
     self._seen.update(self._keys(points[frame.floor & far]).tolist())
-    keys, counts = np.unique(self._keys(points[raised]), return_counts=True)
-    self._occupied.update(keys[counts >= p.min_cell_pixels].tolist())
-    self._occupied_xy_m = None
+    xy = points[raised][:, :2]
+    keys, cell, counts = np.unique(self._keys(xy), return_inverse=True,
+                                   return_counts=True)
+    lo = np.full((keys.size, 2), np.inf)
+    hi = np.full((keys.size, 2), -np.inf)
+    np.minimum.at(lo, cell.ravel(), xy)
+    np.maximum.at(hi, cell.ravel(), xy)
+    for key, box in zip(keys[counts >= p.min_cell_pixels].tolist(),
+                        np.hstack([lo, hi])[counts >= p.min_cell_pixels]):
+      old = self._occupied.get(key)
+      self._occupied[key] = box if old is None else np.concatenate(
+          [np.minimum(old[:2], box[:2]), np.maximum(old[2:], box[2:])])
+    self._boxes_m = None
 
   def _keys(self, points_m):
     cells = np.floor(points_m[:, :2] / self._p.cell_m).astype(np.int64)
     return (cells[:, 0] + _KEY_OFFSET) * _KEY_SPAN + cells[:, 1] + _KEY_OFFSET
 
-  def _centre_of(self, keys):
+  def _cell_boxes(self, keys):
+    """The whole cells' boxes (N, 4) of `keys`."""
     keys = np.asarray(keys, np.int64)
     cells = np.stack([keys // _KEY_SPAN, keys % _KEY_SPAN], -1) - _KEY_OFFSET
-    return (cells + 0.5) * self._p.cell_m
+    return np.hstack([cells, cells + 1]).reshape(-1, 4) * self._p.cell_m
 
   @property
-  def occupied_xy_m(self):
-    """Centres (N, 2) of the cells where something stands above the floor."""
-    if self._occupied_xy_m is None:
-      self._occupied_xy_m = self._centre_of(sorted(self._occupied)).reshape(
-          -1, 2)
-    return self._occupied_xy_m
+  def occupied_boxes_m(self):
+    """Boxes (N, 4: x0, y0, x1, y1) of what stands above the floor, one for
+    each occupied cell."""
+    if self._boxes_m is None:
+      self._boxes_m = np.array([self._occupied[k] for k in sorted(
+          self._occupied)]).reshape(-1, 4)
+    return self._boxes_m
 
   def room_m(self, xy_m, unseen_within_m=None):
-    """How far (m) from `xy_m` (..., 2) the nearest occupied cell's edge
-    lies (inf when nothing is); with `unseen_within_m`, the nearest cell
-    not seen either, if one lies that near (room beyond is not needed)."""
+    """How far (m) from `xy_m` (..., 2) the nearest point seen standing
+    on the floor lies (inf when none is); with `unseen_within_m`, the
+    nearest cell not seen either, if one lies that near (room beyond is not
+    needed)."""
     xy = np.asarray(xy_m, float)
-    cells = self.occupied_xy_m
+    boxes = self.occupied_boxes_m
     if unseen_within_m is not None:
-      cells = np.concatenate([cells, self._unseen_xy_m(xy.reshape(-1, 2),
-                                                       unseen_within_m)])
-    if not cells.size:
+      boxes = np.concatenate([boxes, self._cell_boxes(
+          self._unseen_keys(xy.reshape(-1, 2), unseen_within_m))])
+    if not boxes.size:
       return np.full(xy.shape[:-1], np.inf)
-    gaps = np.linalg.norm(xy[..., None, :] - cells, axis=-1).min(axis=-1)
-    return gaps - self._p.cell_m / np.sqrt(2)
+    point = xy[..., None, :]
+    outside = np.maximum(np.maximum(boxes[:, :2] - point, 0.0),
+                         point - boxes[:, 2:])
+    return np.linalg.norm(outside, axis=-1).min(axis=-1)
 
-  def _unseen_xy_m(self, xy_m, span_m):
-    """Centres (N, 2) of the cells neither seen nor occupied within the
-    box of the points `xy_m` (M, 2) and `span_m` about it."""
+  def _unseen_keys(self, xy_m, span_m):
+    """The cells neither seen nor occupied within the box of the points
+    `xy_m` (M, 2) and `span_m` about it."""
     c = self._p.cell_m
     span = span_m + c
     lo = np.floor((xy_m.min(axis=0) - span) / c).astype(int)
@@ -123,9 +146,9 @@ class FloorMap:
     i, j = np.meshgrid(np.arange(lo[0], hi[0] + 1),
                        np.arange(lo[1], hi[1] + 1), indexing='ij')
     keys = ((i.ravel() + _KEY_OFFSET) * _KEY_SPAN + j.ravel() + _KEY_OFFSET)
-    known = self._seen | self._occupied
-    unseen = np.array([k not in known for k in keys.tolist()], bool)
-    return self._centre_of(keys[unseen]).reshape(-1, 2)
+    unseen = np.array([k not in self._seen and k not in self._occupied
+                       for k in keys.tolist()], bool)
+    return keys[unseen]
 
   def landing_site(self, nominal_xy_m, away_sign, reach_m, blocked=None):
     """Where to land on members that reach `reach_m` from the axis, and the

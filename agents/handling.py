@@ -167,12 +167,15 @@ class PayloadHandling:
                                              settle_s=self._p.release_open_s):
       self._rise_to_leave(time_s, self._end_state())
     elif self._stage == 2 and self._finished(time_s):
-      self._next_stage(self._move(self._end_state(), self._landing_site(),
-                                  time_s))
+      site, self._landing_theta_rad = self._landing_site()
+      self._next_stage(self._move(self._end_state(), site, time_s))
     elif self._stage == 3 and self._finished(time_s):
-      self.grasp.set_open_fraction(time_s, 0.0)  # Clear: legs out to land.
+      # Clear: legs out to land (or in, as far as the room there asks).
+      theta = self._landing_theta_rad
+      self.grasp.set_open_fraction(time_s,
+                                   theta / self._calibration.theta_max_rad)
       goal = self._end_state().position.copy()
-      goal[2] = self._calibration.standing_height_m - self._p.landed_height_margin_m
+      goal[2] = self._standing_height_m(theta) - self._p.landed_height_margin_m
       self._next_stage(self._vertical(self._end_state(), goal, time_s,
                                       slow=True))
     elif self._stage == 4:
@@ -202,10 +205,16 @@ class PayloadHandling:
     self._stage = 2
 
   def _landing_site(self):
-    """Short of the pickup, or beyond the zone once through the passage;
-    moved back (or on) to where the open members clear what the down camera
-    saw on the floor and the pillars seen, if anything is near
-    (`floor_map`)."""
+    """Where to land, and the morph command (rad) to land with.
+
+    Short of the pickup, or beyond the zone once through the passage; moved
+    back (or on) to where the open members clear what the down camera saw
+    on the floor and the pillars seen, if anything is near (`floor_map`).
+    Where no spot is known to leave the open members room, the members
+    close as far as the room of the best one asks, while the tips still
+    stand wide enough to hold the vehicle up; wider than that they stay
+    open (`floor_map.FloorMapParameters.min_stance_radius_m`).
+    """
     if self._through:
       x, y = (self._brief.drop_xy_m if self.drop_target_xy_m is None
               else self.drop_target_xy_m)
@@ -213,10 +222,24 @@ class PayloadHandling:
     else:
       x, y = self._brief.pickup_xy_m
       x -= self._p.landing_offset_m
-    (x, y), _ = self.floor_map.landing_site(
-        (x, y), 1 if self._through else -1, self._calibration.open_reach_m,
+    calibration, floor_p = self._calibration, self.floor_map.parameters
+    (x, y), room_m = self.floor_map.landing_site(
+        (x, y), 1 if self._through else -1, calibration.open_reach_m,
         blocked=lambda xy: self.avoidance.near_seen(xy, 0.0))
-    return np.array([x, y, self._p.alignment_height_m])
+    theta = 0.0
+    if room_m < calibration.open_reach_m + floor_p.margin_m:
+      closed = calibration.theta_for_reach(room_m - floor_p.margin_m)
+      if closed is not None and calibration.tip_radius_at(closed) >= (
+          floor_p.min_stance_radius_m):
+        theta = closed
+    return np.array([x, y, self._p.alignment_height_m]), theta
+
+  def _standing_height_m(self, theta_rad):
+    """Hub height at which the members at `theta_rad` just touch the floor."""
+    if theta_rad == 0.0:
+      return self._calibration.standing_height_m
+    return (self._calibration.tip_depth_at(theta_rad)
+            + self._calibration.tip_radius_m)
 
   def _around_fraction(self, estimate):
     """The open fraction whose tips clear a payload's longest side by the

@@ -159,8 +159,10 @@ class ScriptedAgent:
     self._handle_load_change(phase_before, grasp_before, tip_forces)
 
     if self.planner.phase == 'landed':
+      # Rotors off; the members stay as they landed (open, or as far closed
+      # as the landing site's room asked).
       self._rotor_forces_n = np.zeros(4)
-      return np.zeros(5)
+      return np.append(self._rotor_forces_n, self.morph_command_rad)
     reference = self.reference
     # In the air, a gusty day stiffens the lateral hold; touching the floor
     # or a payload it stays as designed, so the closing members can push the

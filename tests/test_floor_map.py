@@ -16,6 +16,7 @@ from entities.quadcopter import MorphingQuadcopter
 
 OPEN_REACH_M = 0.66
 NOMINAL_XY_M = (1.4, 0.0)
+MARGIN_M = floor_map_lib.FloorMapParameters().margin_m
 
 
 def _frame(centre_xy_m, crates=(), members=False, half_view_m=1.0,
@@ -65,10 +66,10 @@ def test_with_nothing_seen_near_the_nominal_site_is_kept():
   far_crate = (2.5, 2.8, 0.8, 1.1, 0.17)
   floor_map = _map(*(_frame(xy, crates=[far_crate])
                      for xy in ALONG_THE_WAY_XY_M))
-  assert floor_map.occupied_xy_m.size  # The crate is seen, far off.
+  assert floor_map.occupied_boxes_m.size  # The crate is seen, far off.
   site, room_m = floor_map.landing_site(NOMINAL_XY_M, -1, OPEN_REACH_M)
   assert tuple(site) == NOMINAL_XY_M
-  assert room_m > OPEN_REACH_M + 0.1
+  assert room_m >= OPEN_REACH_M + MARGIN_M
 
 
 @pytest.mark.parametrize('away_sign', [-1, 1])
@@ -78,7 +79,9 @@ def test_a_crate_within_reach_moves_the_site_away_on_the_side_it_came_from(
                      for xy in ALONG_THE_WAY_XY_M))
   assert _room_m(NOMINAL_XY_M, CRATE) < 0.3
   site, room_m = floor_map.landing_site(NOMINAL_XY_M, away_sign, OPEN_REACH_M)
-  assert _room_m(site, CRATE) > room_m > OPEN_REACH_M + 0.1
+  # Measured to the points seen, on a 2 cm grid within the crate's sides.
+  assert _room_m(site, CRATE) > room_m - 0.03
+  assert room_m >= OPEN_REACH_M + MARGIN_M
   # Never nearer the pickup (before the passage) or the passage (beyond).
   assert away_sign * (site[0] - NOMINAL_XY_M[0]) >= 0.0
   # The nearest such spot: beside the crate (or past it, beyond the zone),
@@ -92,8 +95,8 @@ def test_a_spot_is_free_only_once_its_surroundings_were_seen():
   floor_map = _map(*(_frame(xy, crates=[CRATE], half_view_m=1.0)
                      for xy in ALONG_THE_WAY_XY_M))
   site, room_m = floor_map.landing_site(NOMINAL_XY_M, -1, OPEN_REACH_M)
-  assert room_m > OPEN_REACH_M + 0.1
-  assert _room_m(site, CRATE) > room_m
+  assert room_m >= OPEN_REACH_M + MARGIN_M
+  assert _room_m(site, CRATE) > room_m - 0.03
   assert site[0] < CRATE[0] - OPEN_REACH_M and abs(site[1]) < 0.2
 
 
@@ -108,12 +111,12 @@ def test_without_a_free_spot_known_the_one_with_most_room_is_taken():
       site, unseen_within_m=needed_m)))
   assert room_m > floor_map.room_m(np.array(NOMINAL_XY_M),
                                    unseen_within_m=needed_m)
-  assert _room_m(site, CRATE) >= room_m
+  assert _room_m(site, CRATE) > room_m - 0.03
 
 
 def test_the_vehicles_own_members_are_not_an_obstacle():
   floor_map = _map(*(_frame(xy, members=True) for xy in ALONG_THE_WAY_XY_M))
-  assert not floor_map.occupied_xy_m.size
+  assert not floor_map.occupied_boxes_m.size
   site, _ = floor_map.landing_site(NOMINAL_XY_M, -1, OPEN_REACH_M)
   assert tuple(site) == NOMINAL_XY_M
 
@@ -122,7 +125,7 @@ def test_a_hovering_camera_is_binned_once():
   floor_map = _map(_frame((1.0, 0.0)))
   seen = len(floor_map._seen)
   floor_map.observe(_frame((1.1, 0.0), crates=[CRATE]))  # 0.1 m on: skipped.
-  assert not floor_map.occupied_xy_m.size and len(floor_map._seen) == seen
+  assert not floor_map.occupied_boxes_m.size and len(floor_map._seen) == seen
 
 
 def test_a_bad_side_raises():
@@ -130,16 +133,52 @@ def test_a_bad_side_raises():
     floor_map_lib.FloorMap().landing_site(NOMINAL_XY_M, 0, OPEN_REACH_M)
 
 
-def test_the_refusals_landing_site_is_clear_of_the_crate_seen():
-  """The planner's own landing site, short of the pickup, with the map."""
-  planner = planner_lib.MissionPlanner(MorphingQuadcopter().calibration())
+@pytest.fixture(scope='module')
+def calibration():
+  return MorphingQuadcopter().calibration()
+
+
+def _refusing_planner(calibration):
+  planner = planner_lib.MissionPlanner(calibration)
   brief = planner_lib.MissionBrief(pickup_xy_m=(2.3, 0.0), drop_xy_m=(5.0, 0.0))
   planner.start(0.0, np.array([0.0, 0.0, 0.565]), brief)
+  return planner
+
+
+def test_the_refusals_landing_site_is_clear_of_the_crate_seen(calibration):
+  """The planner's own landing site, short of the pickup, with the map."""
+  planner = _refusing_planner(calibration)
   nominal = np.array([2.3 - planner.parameters.landing_offset_m, 0.0])
-  assert np.array_equal(planner._landing_site()[:2], nominal)
+  site, theta_rad = planner._landing_site()
+  assert np.array_equal(site[:2], nominal) and theta_rad == 0.0
   for xy in ALONG_THE_WAY_XY_M:
     planner.floor_map.observe(_frame(xy, crates=[CRATE]))
-  site = planner._landing_site()
-  assert _room_m(site[:2], CRATE) > OPEN_REACH_M + 0.1
-  assert site[0] <= nominal[0]
+  site, theta_rad = planner._landing_site()
+  assert _room_m(site[:2], CRATE) > OPEN_REACH_M + MARGIN_M - 0.03
+  assert site[0] <= nominal[0] and theta_rad == 0.0
   assert site[2] == planner.parameters.alignment_height_m
+
+
+@pytest.mark.parametrize('half_view_m', [1.0, 0.7])
+def test_without_room_for_the_open_members_they_land_closed_if_they_stand(
+    calibration, half_view_m):
+  """Seen only in a narrow strip: the members close as far as the room of
+  the best spot asks, unless the tips would then stand too narrow."""
+  planner = _refusing_planner(calibration)
+  for x in (1.0, 1.4, 1.8):
+    planner.floor_map.observe(_frame((x, 0.0), crates=[CRATE],
+                                     half_view_m=half_view_m))
+  site, theta_rad = planner._landing_site()
+  p = planner.floor_map.parameters
+  room_m = float(planner.floor_map.room_m(
+      site[:2], unseen_within_m=calibration.open_reach_m + p.margin_m))
+  assert room_m < calibration.open_reach_m + p.margin_m
+  closed = calibration.theta_for_reach(room_m - p.margin_m)
+  if half_view_m == 1.0:  # Room for members closed part of the way.
+    assert theta_rad == closed > 0.0
+    assert calibration.reach_at(theta_rad) <= room_m - p.margin_m
+    assert calibration.tip_radius_at(theta_rad) >= p.min_stance_radius_m
+  else:  # Closed that far (or at all), the tips would not hold it up.
+    assert closed is None or (calibration.tip_radius_at(closed)
+                              < p.min_stance_radius_m)
+    assert theta_rad == 0.0
