@@ -181,8 +181,12 @@ class FloorMap:
     order = np.lexsort((-offsets[:, 1], np.abs(offsets[:, 1]),
                         np.linalg.norm(offsets, axis=1).round(6)))
     candidates = nominal + offsets[order]
+    # Clear of what was seen first (cheap), then seen all around (dearer).
+    for xy in candidates[self.room_m(candidates) >= needed_m]:
+      known_m = float(self.room_m(xy, unseen_within_m=needed_m))
+      if known_m >= needed_m and not blocked(xy):
+        return xy, known_m
     known_room = self.room_m(candidates, unseen_within_m=needed_m)
     known_room[[bool(blocked(xy)) for xy in candidates]] = -np.inf
-    free = np.nonzero(known_room >= needed_m)[0]
-    best = free[0] if free.size else int(np.argmax(known_room))
+    best = int(np.argmax(known_room))
     return candidates[best], float(known_room[best])
