@@ -9,7 +9,8 @@ The grasp holds or the planner knows it failed: the lift starts with a
 trial lift of 2 cm, held while the tip forces and the thrust confirm the
 load; a grip that slips, then or on the way up, is set down and tried again,
 a bounded number of times, then refused. A refusal sets a held payload
-down, rises clear of it, and lands on the open members away from it.
+down, rises clear of it, and lands on the open members away from it and
+from whatever the down camera saw standing on the floor (`floor_map`).
 
 Near the barrier the members never open fully: the open fraction of the
 grasp keeps their reach (from the vehicle's closing curve) clear of it.
