@@ -55,9 +55,13 @@ class RelayParameters:
   # with its axis along the wind stays. The wind's direction is the mean
   # external acceleration over the hovers (no motion of the vehicle's own
   # to drag it), taken once they add up to this long and it is this
-  # strong (a calm day reads the estimator's model errors, under 0.1).
+  # strong: as strong as the planner's `release_wind_accel_m_s2`. A
+  # light wind reads little (drag goes as the speed squared) while its
+  # gusts still roll a cylinder laid across it: in relay_any 532367487
+  # the hovers read 0.003 m/s^2 under ideal, and under realistic (a
+  # 0.6 m/s wind) 0.125 m/s^2, 6 degrees off its direction.
   wind_hover_s: float = 2.0
-  min_wind_accel_m_s2: float = 0.15
+  min_wind_accel_m_s2: float = 0.1
   # A hover: the reference this slow.
   hover_speed_m_s: float = 0.05
   # The slots' line turns from y towards the wind (`slot_line_rad`) until
@@ -115,12 +119,34 @@ def briefs_from_observation(values, drop_error_m, barriers=(),
                 for i in range(0, len(values) - 2, 2))
 
 
+# The entrances of one barrier as two legs place them differ by
+# centimetres; two barriers in a row stand a metre or more apart.
+ENTRANCE_MATCH_M = 0.3
+
+
 @dataclasses.dataclass(frozen=True)
 class OpeningFlown:
-  """One opening as a leg flew through it, for the flight back (m)."""
+  """One opening as a leg flew through it, for the flight back and the
+  next legs' judgement of it (m)."""
   centre_y_m: float  # Its centre line, as the front camera placed it.
   before_x_m: float  # The viewpoint before its entrance.
   beyond_x_m: float  # Where the straight leg through it ended.
+  entrance_x_m: float  # Its front face, as placed.
+  width_m: float  # Its width, as measured from the viewpoint.
+  width_sigma_m: float
+
+
+def opening_flown_at(openings, passage):
+  """Of `openings` (`OpeningFlown`), the one `passage` (an estimate of an
+  opening: entrance, centre line) is a look at, or None: the same barrier
+  (entrances within `ENTRANCE_MATCH_M`) and its centre line within the
+  one flown."""
+  for opening in openings:
+    if (abs(opening.entrance_x_m - passage.entrance_x_m) <= ENTRANCE_MATCH_M
+        and abs(opening.centre_y_m - passage.centre_y_m)
+        < opening.width_m / 2):
+      return opening
+  return None
 
 
 def return_waypoints_m(openings, height_m):
@@ -177,7 +203,8 @@ class RelayLeg(planner_lib.MissionPlanner):
   """
 
   def __init__(self, calibration, parameters, slots, slot=0,
-               relay_parameters=RelayParameters(), wind=None, last=True):
+               relay_parameters=RelayParameters(), wind=None, last=True,
+               openings_before=()):
     self._slots = slots  # The `ZoneSlots` the legs share.
     self._slot = slot  # Which of them is this payload's.
     self._drop_offset_m = None  # Its offset, once its line is fixed.
@@ -185,6 +212,8 @@ class RelayLeg(planner_lib.MissionPlanner):
     self._relay = relay_parameters
     self.wind = HoverWind() if wind is None else wind
     self.openings_flown = []
+    # The openings the legs before flew through (`_passage_feasible`).
+    self._openings_before = tuple(openings_before)
     self._time_s = 0.0
     self._axis_in_body_rad = None  # A grasped cylinder's, at the grasp.
     super().__init__(calibration, parameters)
@@ -211,7 +240,22 @@ class RelayLeg(planner_lib.MissionPlanner):
           centre_y_m=float(self.passage.centre_y_m),
           before_x_m=float(self.passage.entrance_x_m
                            - self._p.passage_view_distance_m),
-          beyond_x_m=float(segment.goal.position[0])))
+          beyond_x_m=float(segment.goal.position[0]),
+          entrance_x_m=float(self.passage.entrance_x_m),
+          width_m=float(self.passage.width_m),
+          width_sigma_m=float(self.passage.width_sigma_m)))
+
+  def _passage_feasible(self, passage):
+    """An opening a leg before flew through is judged by the width it was
+    flown with: measured from its viewpoint, proven by the flight. A look
+    from farther off, from the pickup, can miss an edge (relay_any
+    662953893 realistic: 0.50 m seen, 0.66 m flown and true, and this
+    leg refused its box)."""
+    flown = opening_flown_at(self._openings_before, passage)
+    if flown is not None:
+      passage = dataclasses.replace(passage, width_m=flown.width_m,
+                                    width_sigma_m=flown.width_sigma_m)
+    return super()._passage_feasible(passage)
 
   def _release_over(self, time_s, target_xy_m, source):
     """Over the zone's centre (as seen or told) plus this payload's slot;
@@ -429,7 +473,9 @@ class RelayAgent(ScriptedAgent):
     self.planner = RelayLeg(self._calibration, self._planner_parameters,
                             self._slots, len(self._legs), self._relay,
                             self._wind,
-                            last=len(self._legs) + 1 == len(self._briefs))
+                            last=len(self._legs) + 1 == len(self._briefs),
+                            openings_before=[o for leg in self._legs
+                                             for o in leg.openings_flown])
     self._legs.append(self.planner)
     self.planner.start(time_s, position, brief)
 

@@ -208,9 +208,11 @@ def test_the_trace_holds_every_payloads_path(relay_mission):
 
 def test_the_flight_back_passes_every_opening_last_first():
   openings = [relay.OpeningFlown(centre_y_m=0.35, before_x_m=1.8,
-                                 beyond_x_m=4.1),
+                                 beyond_x_m=4.1, entrance_x_m=3.0,
+                                 width_m=0.7, width_sigma_m=0.002),
               relay.OpeningFlown(centre_y_m=-0.35, before_x_m=4.4,
-                                 beyond_x_m=6.9)]
+                                 beyond_x_m=6.9, entrance_x_m=5.6,
+                                 width_m=0.7, width_sigma_m=0.002)]
   waypoints = relay.return_waypoints_m(openings, height_m=1.5)
   np.testing.assert_allclose(waypoints, [[6.9, -0.35, 1.5], [4.4, -0.35, 1.5],
                                          [4.1, 0.35, 1.5], [1.8, 0.35, 1.5]])
@@ -357,3 +359,17 @@ def test_slots_stay_along_y_for_a_first_payload_that_does_not_roll_so():
   leg._release_over(40.0, (5.0, 0.0), 'brief')
   np.testing.assert_allclose(leg.drop_target_xy_m, [5.0, -0.3])
   assert slots.offsets_m == ((0.0, -0.3), (0.0, 0.3))
+
+
+def test_a_light_wind_the_hovers_measured_turns_a_cylinder_along_it():
+  # relay_any 532367487 realistic: a mean wind of 0.6 m/s at 18 degrees
+  # read 0.125 m/s^2 at 13 degrees over 10 s of hovers. A cylinder laid
+  # across it (along y) rolled 1 m out of the zone in its gusts.
+  slots = relay.ZoneSlots(2, 0.6)
+  wind_rad = np.radians(13.0)
+  leg = _cylinder_leg(slots, 0, 0.125 * np.array([np.cos(wind_rad),
+                                                  np.sin(wind_rad)]))
+  assert leg._slot_line_rad() is not None
+  # Its axis along the wind, either way round.
+  assert abs(np.cos(leg._release_yaw_rad() - wind_rad)) == pytest.approx(
+      1.0)
