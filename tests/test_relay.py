@@ -10,6 +10,7 @@ from dm_control import composer
 import agents
 import morph_tasks
 from agents import placement
+from agents.perception_passage import PassageEstimate
 from agents import planner as planner_lib
 from agents import relay
 from agents import trajectory
@@ -373,3 +374,28 @@ def test_a_light_wind_the_hovers_measured_turns_a_cylinder_along_it():
   # Its axis along the wind, either way round.
   assert abs(np.cos(leg._release_yaw_rad() - wind_rad)) == pytest.approx(
       1.0)
+
+
+def _leg_after(openings_before):
+  calibration = quadcopter.MorphingQuadcopter().calibration()
+  return relay.RelayLeg(calibration, planner_lib.PlannerParameters(),
+                        relay.ZoneSlots(2, 0.6), 1,
+                        openings_before=openings_before)
+
+
+def test_an_opening_flown_before_is_judged_by_the_width_it_was_flown_with():
+  # relay_any 662953893 realistic: from the pickup the second leg saw the
+  # slit 0.50 m wide; the first had measured 0.66 m and flown through.
+  compact_m = _leg_after(()).compact_width_m()
+  seen = PassageEstimate(width_m=compact_m, centre_y_m=0.04,
+                         entrance_x_m=3.01, width_sigma_m=0.006)
+  flown = relay.OpeningFlown(centre_y_m=0.0, before_x_m=2.0, beyond_x_m=4.0,
+                             entrance_x_m=3.0, width_m=compact_m + 0.3,
+                             width_sigma_m=0.002)
+  assert not _leg_after(())._passage_feasible(seen)
+  assert _leg_after([flown])._passage_feasible(seen)
+  # Another barrier's opening, or another opening of this one, says nothing.
+  for other in (dataclasses.replace(flown, entrance_x_m=4.2),
+                dataclasses.replace(flown, centre_y_m=-0.5)):
+    assert relay.opening_flown_at([other], seen) is None
+    assert not _leg_after([other])._passage_feasible(seen)
