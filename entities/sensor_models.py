@@ -22,8 +22,9 @@ import statistics
 import numpy as np
 
 # The attribute, set True on a function of no arguments, saying that each
-# call returns a new array that nothing else holds (composer's buffers copy
-# what they are given, in case it is a view of memory that changes).
+# call returns an array that nothing else gives out or changes (composer's
+# buffers copy what they are given, in case it is a view of memory that
+# changes).
 RETURNS_NEW_ARRAY = 'returns_new_array'
 
 
@@ -62,9 +63,10 @@ class SensorModel(abc.ABC):
     the reading of `sensors`, an array the simulator updates in place.
 
     A model returns a new array and keeps none of its input, so it reads
-    the sensors in place, without a copy. Each call's array is new and
-    held by nothing else: the function says so (`RETURNS_NEW_ARRAY`), and
-    the observation updater keeps it without a copy of its own.
+    the sensors in place, without a copy. Each call's array is given out
+    once and changed by no one (a new one, or a row of a precomputed block
+    used once): the function says so (`RETURNS_NEW_ARRAY`), and the
+    observation updater keeps it without a copy of its own.
     """
     read = self._reader(sensors)
     setattr(read, RETURNS_NEW_ARRAY, True)
@@ -223,31 +225,43 @@ def _rint(value):
 class ForcePads(SensorModel):
   """Force pads: white noise, then the ADC's quantum; never negative.
 
-  The reader works on floats (`_rint`, and `np.maximum`'s choice: the
-  reading if it is above 0 or nan, else 0.0), the same numbers as the
-  array operations of `__call__` at a third of the cost on four pads.
+  Pads are untouched most of the time. The noise block holds, for each
+  sample, the noise (as floats) and the reading of pads that feel no force
+  (the formula on zeros, worked out for the whole block at once); the
+  reader gives that reading when every pad reads zero. The sign of a zero
+  never reaches a reading: the floor makes it 0.0. Otherwise the reader
+  works on floats (`_rint`, and `np.maximum`'s choice: the reading if it is
+  above 0 or nan, else 0.0). Both are `__call__`'s numbers.
   """
 
   def __init__(self, random_state, dim, noise_n, resolution_n):
     super().__init__(random_state)
     self._resolution_n = float(resolution_n)
-    # Rows as lists of floats, for the reader.
-    self._noise = Block(lambda n: (float(noise_n) * random_state.standard_normal(
-        (n, dim))).tolist())
+
+    def fill(n):
+      noise = float(noise_n) * random_state.standard_normal((n, dim))
+      untouched = np.maximum(quantize(0.0 + noise, self._resolution_n), 0.0)
+      return zip(noise.tolist(), untouched)
+    self._noise = Block(fill)
 
   def __call__(self, value, random_state=None):
-    noisy = quantize(value + self._noise.take(), self._resolution_n)
+    noise, _ = self._noise.take()
+    noisy = quantize(value + noise, self._resolution_n)
     return np.maximum(noisy, 0.0)
 
   def _reader(self, sensors):
     take, resolution_n = self._noise.take, self._resolution_n
-    if resolution_n <= 0:
-      return lambda: np.maximum(sensors + take(), 0.0)
 
     def read():
+      noise, untouched = take()
+      forces = sensors.tolist()
+      if not any(forces):  # Every pad at zero, of either sign.
+        return untouched  # A row of the block, used once, never changed.
       readings = []
-      for clean, noise in zip(sensors.tolist(), take()):
-        reading = _rint((clean + noise) / resolution_n) * resolution_n
+      for force, pad_noise in zip(forces, noise):
+        reading = force + pad_noise
+        if resolution_n > 0:
+          reading = _rint(reading / resolution_n) * resolution_n
         readings.append(reading if reading > 0.0 or reading != reading
                         else 0.0)
       return np.array(readings)

@@ -81,6 +81,10 @@ def test_readers_read_in_place_what_the_models_give():
     read = reading.reader(sensors)
     for step in range(300):  # Past a block's refill.
       sensors[:] = np.sin(np.arange(dim) + 0.1 * step)
+      if step % 3 == 0:  # At rest (untouched pads), zeros of either sign.
+        sensors[:] = np.where(np.arange(dim) % 2, 0.0, -0.0)
+        if step % 2:
+          sensors[:] = 0.0
       expected = called(sensors.copy())
       reading_now = read()
       assert reading_now.tobytes() == expected.tobytes()
@@ -120,16 +124,21 @@ def test_rint_on_floats_is_numpys():
 
 
 @pytest.mark.parametrize('noise', [0.0, 0.003])
-def test_float_readers_match_the_models_at_the_edges(noise):
-  # Four pads and one encoder angle at a time, through every edge value.
-  pads = [sensor_models.ForcePads(np.random.RandomState(2), 4, noise, 0.01)
+@pytest.mark.parametrize('resolution', [0.0, 0.01])
+def test_float_readers_match_the_models_at_the_edges(noise, resolution):
+  # Four pads and one encoder angle at a time, through every edge value
+  # and untouched pads (zeros of either sign).
+  pads = [sensor_models.ForcePads(np.random.RandomState(2), 4, noise,
+                                  resolution)
           for _ in range(2)]
   encoders = [sensor_models.Encoder(np.random.RandomState(2), 0.01)
               for _ in range(2)]
   pad_sensors, angle = np.zeros(4), np.zeros(1)
   read_pads, read_angle = pads[1].reader(pad_sensors), encoders[1].reader(angle)
+  signed_zeros = [[0.0] * 4, [-0.0] * 4, [-0.0, 0.0, -0.0, 0.0]]
   for start in range(len(_EDGES)):
-    pad_sensors[:] = np.roll(_EDGES, -start)[:4]
-    angle[:] = _EDGES[start]
-    assert read_pads().tobytes() == pads[0](pad_sensors.copy()).tobytes()
-    assert read_angle().tobytes() == encoders[0](angle.copy()).tobytes()
+    for forces in [np.roll(_EDGES, -start)[:4]] + signed_zeros:
+      pad_sensors[:] = forces
+      angle[:] = _EDGES[start]
+      assert read_pads().tobytes() == pads[0](pad_sensors.copy()).tobytes()
+      assert read_angle().tobytes() == encoders[0](angle.copy()).tobytes()
