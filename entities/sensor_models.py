@@ -203,7 +203,8 @@ class AttitudeNoise(SensorModel):
 
   def _reader(self, sensors):
     take = self._errors.take  # `__call__` without its frame.
-    return lambda: take() @ sensors
+    # `np.dot` makes the BLAS call `@` makes, with less dispatch around it.
+    return lambda: np.dot(take(), sensors)
 
 
 def quantize(value, resolution):
