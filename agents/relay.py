@@ -215,7 +215,6 @@ class RelayLeg(planner_lib.MissionPlanner):
     # The openings the legs before flew through (`_passage_feasible`).
     self._openings_before = tuple(openings_before)
     self._time_s = 0.0
-    self._axis_in_body_rad = None  # A grasped cylinder's, at the grasp.
     super().__init__(calibration, parameters)
 
   def step(self, time_s, *args, **kwargs):
@@ -230,11 +229,6 @@ class RelayLeg(planner_lib.MissionPlanner):
 
   def _enter(self, phase, time_s, segment):
     super()._enter(phase, time_s, segment)
-    if phase == 'grasp':
-      payload = self.payload
-      self._axis_in_body_rad = (
-          float(payload.yaw_rad - self._end_state().yaw_rad)
-          if payload is not None and payload.shape == 'cylinder' else None)
     if phase == 'passage':
       self.openings_flown.append(OpeningFlown(
           centre_y_m=float(self.passage.centre_y_m),
@@ -276,7 +270,7 @@ class RelayLeg(planner_lib.MissionPlanner):
     if wind_rad is None and np.linalg.norm(scouted) >= (
         self._p.release_wind_accel_m_s2):
       wind_rad = float(np.arctan2(scouted[1], scouted[0]))
-    if self._axis_in_body_rad is None or wind_rad is None:
+    if self.axis_in_body_rad is None or wind_rad is None:
       return None
     return slot_line_rad(wind_rad, len(self._slots.offsets_m),
                          self._slots.spacing_m,
@@ -288,7 +282,7 @@ class RelayLeg(planner_lib.MissionPlanner):
     are a few seconds only (the later legs' fresh), the hovers tens."""
     wind_rad = self.wind.direction_rad(self._relay.wind_hover_s,
                                        self._relay.min_wind_accel_m_s2)
-    if self._axis_in_body_rad is None:
+    if self.axis_in_body_rad is None:
       return super()._release_yaw_rad()
     if wind_rad is None:
       wind_yaw = super()._release_yaw_rad()
@@ -300,7 +294,7 @@ class RelayLeg(planner_lib.MissionPlanner):
       # outer slot, not 0.25 m.
       wind_rad = np.pi / 2
     return placement.yaw_for_axis_along_rad(
-        wind_rad, self._axis_in_body_rad, self._end_state().yaw_rad)
+        wind_rad, self.axis_in_body_rad, self._end_state().yaw_rad)
 
   def _exit_move(self, time_s):
     """The last leg's exit; before a flight back, straight up to flight

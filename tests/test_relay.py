@@ -290,11 +290,11 @@ def test_a_cylinder_released_in_no_known_wind_lies_along_the_slots_line():
   leg.start(0.0, np.array([0.0, 0.0, 0.3]), planner_lib.MissionBrief(
       pickup_xy_m=(2.0, 0.6), drop_xy_m=(5.0, 0.0)))
   leg._segment = trajectory.Hold(trajectory.rest([5.0, -0.3, 1.5]), 40.0)
-  leg._axis_in_body_rad = 0.0  # Grasped with its axis along the body's x.
+  leg.axis_in_body_rad = 0.0  # Grasped with its axis along the body's x.
   assert leg.wind.direction_rad(2.0, 0.15) is None
   # Its axis along y: a creep across it runs along x, the zone's depth.
   assert abs(leg._release_yaw_rad()) == pytest.approx(np.pi / 2)
-  leg._axis_in_body_rad = None  # Not a cylinder: the yaw is kept.
+  leg.axis_in_body_rad = None  # Not a cylinder: the yaw is kept.
   assert leg._release_yaw_rad() is None
 
 
@@ -332,7 +332,7 @@ def _cylinder_leg(slots, slot, wind_xy_m_s2):
   leg.start(0.0, np.array([0.0, 0.0, 0.3]), planner_lib.MissionBrief(
       pickup_xy_m=(2.0, 0.6), drop_xy_m=(5.0, 0.0)))
   leg._segment = trajectory.Hold(trajectory.rest([5.0, 0.0, 1.5]), 40.0)
-  leg._axis_in_body_rad = 0.0
+  leg.axis_in_body_rad = 0.0
   return leg
 
 
@@ -356,7 +356,7 @@ def test_the_first_cylinder_fixes_the_slots_along_the_wind_for_every_leg():
 def test_slots_stay_along_y_for_a_first_payload_that_does_not_roll_so():
   slots = relay.ZoneSlots(2, 0.6)
   leg = _cylinder_leg(slots, 0, (0.3, 0.0))
-  leg._axis_in_body_rad = None  # Not a cylinder.
+  leg.axis_in_body_rad = None  # Not a cylinder.
   leg._release_over(40.0, (5.0, 0.0), 'brief')
   np.testing.assert_allclose(leg.drop_target_xy_m, [5.0, -0.3])
   assert slots.offsets_m == ((0.0, -0.3), (0.0, 0.3))
