@@ -121,17 +121,16 @@ class Wind:
     self._kick_m_s = (sigma_m_s * math.sqrt(1.0 - self._decay ** 2)).tolist()
     self._random_state, self._batch = random_state, batch
     # Steps are worked out a batch at a time (`_step_batch`): a row of
-    # `_rows` (and of `_array`, the same numbers) per step, the current
-    # one at `_next - 1`; before the first step, the start alone.
+    # `_rows` per step, the current one at `_next - 1`; before the first
+    # step, the start alone.
     self._rows = [[m + g for m, g in zip(self._mean_m_s, gust_m_s)]]
     self._gust_m_s = gust_m_s  # The gusts at the batch's last row.
-    self._array = np.array(self._rows)
     self._next = 1
 
   @property
   def velocity_m_s(self):
     """The air's velocity now (world frame)."""
-    return self._array[self._next - 1].copy()
+    return np.array(self._rows[self._next - 1])
 
   @property
   def velocity_list_m_s(self):
@@ -140,12 +139,13 @@ class Wind:
 
   def step(self):
     """Advances the gusts by one step of `dt_s`; returns `velocity_m_s`
-    as a view that a later step may overwrite (copy it out, do not keep
-    it)."""
+    as the batch's list of three floats (read it, do not change it): the
+    floats are written into `opt.wind` one by one, cheaper than a view's
+    copy, and the rotor drag reads them as they are."""
     if self._next == len(self._rows):
       self._step_batch()
     self._next += 1
-    return self._array[self._next - 1]
+    return self._rows[self._next - 1]
 
   def _step_batch(self):
     """The next `batch` steps, each a step of the recursion on the stream's
@@ -163,7 +163,7 @@ class Wind:
       gust_z = decay * gust_z + kick_z * n_z
       rows.append([mean_x + gust_x, mean_y + gust_y, mean_z + gust_z])
     self._gust_m_s = [gust_x, gust_y, gust_z]
-    self._rows, self._array, self._next = rows, np.array(rows), 0
+    self._rows, self._next = rows, 0
 
 
 class WorldDisturbances:
@@ -233,6 +233,7 @@ class WorldDisturbances:
                         drawn.wind_gust_time_constant_s,
                         drawn.stream('wind'), self._control_timestep_s)
     self._wind_view[:] = self.wind_m_s
+    self._wind_now_m_s = self._wind_view.tolist()  # What the drag reads.
     data.xfrc_applied[self._body_id] = 0.0
     self._rotor_drag_n_per_m_s = drawn.rotor_drag_n_per_m_s
     self._ground_effect = drawn.ground_effect
@@ -275,7 +276,8 @@ class WorldDisturbances:
     if data is not self._bound_data:
       self._bind_data(data)
     if self._wind:
-      self._wind_view[:] = self._wind.step()
+      wind = self._wind_view
+      self._wind_now_m_s = wind[0], wind[1], wind[2] = self._wind.step()
     if self._noisy_gears is not None:
       gear, self._thrust_gear = self._noisy_gears.next()
       self._gear[:] = gear
@@ -298,7 +300,7 @@ class WorldDisturbances:
     if self._rotor_drag_n_per_m_s > 0:
       # The free joint's linear velocity: the body origin's, world frame.
       vx, vy, vz = self._linear_velocity_view.tolist()
-      wx, wy, wz = self._wind_view.tolist()
+      wx, wy, wz = self._wind_now_m_s  # The floats in `opt.wind`.
       force_x, force_y, force_z = rotor_drag_force(
           (vx - wx, vy - wy, vz - wz), z_axis, self._rotor_drag_n_per_m_s)
     if not self._ground_effect:

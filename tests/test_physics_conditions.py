@@ -176,7 +176,7 @@ def test_wind_batches_are_the_step_by_step_recursion():
     gust = [decay * g + k * x for g, k, x in zip(gust, kick, n)]
     row = wind.step()
     expected = [m + g for m, g in zip(mean, gust)]
-    assert row.tobytes() == np.array(expected).tobytes()
+    assert np.array(row).tobytes() == np.array(expected).tobytes()
     assert wind.velocity_list_m_s == expected
     assert wind.velocity_m_s.tobytes() == np.array(expected).tobytes()
 
@@ -196,6 +196,33 @@ def test_rotor_drag_opposes_the_airspeed_in_the_rotor_plane():
 
 def _vehicle_free_joint(env):
   return mjcf.get_frame_freejoint(env.task.vehicle.mjcf_model)
+
+
+def test_each_step_writes_the_wind_and_drags_against_it_bit_for_bit():
+  # The wind's step into opt.wind, and the rotor drag on the airspeed
+  # against that wind: the plain formula's floats, step after step.
+  env = _load(dict(base='realistic', ground_effect=False))
+  physics, task = env.physics, env.task
+  body = _body_id(env, task.vehicle.body)
+  free = physics.bind(_vehicle_free_joint(env))
+  drag = task.drawn_conditions.rotor_drag_n_per_m_s
+  assert drag > 0 and task.drawn_conditions.wind_gust_sigma_m_s > 0
+  winds = set()
+  for step in range(600):  # Past a batch of the wind's steps.
+    env.step(np.array([6.0] * 4 + [0.0]))
+    physics.data.qvel[free.dofadr:free.dofadr + 3] = (
+        math.sin(step), math.cos(step), 0.3)
+    task.before_step(physics, np.zeros(5), np.random.RandomState(0))
+    wind = physics.model.opt.wind
+    assert wind.tobytes() == task._disturbances.wind_m_s.tobytes()  # pylint: disable=protected-access
+    velocity = physics.data.qvel[free.dofadr:free.dofadr + 3].tolist()
+    z_axis = physics.data.xmat[body, 2::3].tolist()
+    expected = disturbances.rotor_drag_force(
+        [v - w for v, w in zip(velocity, wind.tolist())], z_axis, drag)
+    assert physics.data.xfrc_applied[body, :3].tobytes() == np.array(
+        expected).tobytes()
+    winds.add(wind.tobytes())
+  assert len(winds) == 600  # A new wind every step.
 
 
 def test_ground_effect_raises_thrust_near_the_floor():
