@@ -132,11 +132,6 @@ class Wind:
     """The air's velocity now (world frame)."""
     return np.array(self._rows[self._next - 1])
 
-  @property
-  def velocity_list_m_s(self):
-    """`velocity_m_s` as a list of three floats."""
-    return list(self._rows[self._next - 1])
-
   def step(self):
     """Advances the gusts by one step of `dt_s`; returns `velocity_m_s`
     as the batch's list of three floats (read it, do not change it): the

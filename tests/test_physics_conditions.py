@@ -171,13 +171,13 @@ def test_wind_batches_are_the_step_by_step_recursion():
   gust = (scale * stream.standard_normal(3)).tolist()
   decay = math.exp(-dt_s / tau_s)
   kick = (scale * math.sqrt(1.0 - decay ** 2)).tolist()
-  assert wind.velocity_list_m_s == [m + g for m, g in zip(mean, gust)]
+  assert wind.velocity_m_s.tolist() == [m + g for m, g in zip(mean, gust)]
   for n in stream.standard_normal((3, 7, 3)).reshape(21, 3).tolist():
     gust = [decay * g + k * x for g, k, x in zip(gust, kick, n)]
     row = wind.step()
     expected = [m + g for m, g in zip(mean, gust)]
     assert np.array(row).tobytes() == np.array(expected).tobytes()
-    assert wind.velocity_list_m_s == expected
+    assert wind.velocity_m_s.tolist() == expected
     assert wind.velocity_m_s.tobytes() == np.array(expected).tobytes()
 
 
