@@ -106,21 +106,30 @@ class FloorView:
   which project floor points back into the image. `tilt_correction_rad` is
   how far the fit turned the pose estimate.
 
-  `relative_m`, `points_m`, `height_m` and `floor` are whole-frame arrays
-  computed when first read, from the depth, the pose estimate's camera axes,
-  the plane and the levelling rotation: the floor-height estimate reads only
-  the centre, every down frame, and the fit only every third pixel.
+  `sigma_m`, `near`, `relative_m`, `points_m`, `height_m` and `floor` are
+  whole-frame arrays computed when first read, from the depth, the pose
+  estimate's camera axes, the plane and the levelling rotation: the
+  floor-height estimate reads only the centre, every down frame, and the fit
+  only every third pixel.
   """
-  sigma_m: np.ndarray
   centre_m: np.ndarray
   camera_to_world: np.ndarray
   tilt_correction_rad: float
-  near: np.ndarray  # (H, W) bool: depth below MAX_FLOOR_RANGE_M.
   depth_m: np.ndarray  # (H, W) the frame's depth.
   unit_rays: np.ndarray  # (H, W, 3) camera-frame rays at unit depth.
   estimated_camera_to_world: np.ndarray  # The pose estimate's camera axes.
   plane: np.ndarray  # z = a x + b y + c, relative to the camera.
   level: np.ndarray  # The rotation taking the plane's normal onto +z.
+  depth_noise_m_per_m2: float  # The data sheet's, for `sigma_m`.
+
+  @functools.cached_property
+  def sigma_m(self):
+    return depth_sigma_m(self.depth_m, self.depth_noise_m_per_m2)
+
+  @functools.cached_property
+  def near(self):
+    """(H, W) bool: depth below MAX_FLOOR_RANGE_M."""
+    return self.depth_m < MAX_FLOOR_RANGE_M
 
   @functools.cached_property
   def relative_m(self):
@@ -164,31 +173,39 @@ def see_floor(depth_m, camera, body_position, body_quaternion,
   centre, camera_to_world = camera_pose(camera, body_position,
                                         body_quaternion)
   rays = _unit_depth_rays(camera)
-  sigma = depth_sigma_m(depth, depth_noise_m_per_m2)
   # The plane is fitted to every third pixel each way (about 1400 of
   # them, plenty for three numbers); `FloorView.floor` marks it in full.
   # Their points relative to the camera centre, in world axes, are those of
-  # the whole frame's (`FloorView.relative_m`) at these pixels.
+  # the whole frame's (`FloorView.relative_m`) at these pixels, and their
+  # depth sigmas those of `FloorView.sigma_m` (elementwise products).
   sample = (slice(1, None, FIT_STRIDE), slice(1, None, FIT_STRIDE))
-  rel = _relative_points(depth[sample], rays[sample],
+  sampled_depth = depth[sample]
+  rel = _relative_points(sampled_depth, rays[sample],
                          camera_to_world).reshape(-1, 3)
-  sig = sigma[sample].ravel()
-  in_range = depth[sample].ravel() < MAX_FLOOR_RANGE_M
-  floor = in_range & (np.abs(rel[:, 2] + centre[2])
+  sampled_depth = sampled_depth.ravel()
+  sig = depth_sigma_m(sampled_depth, depth_noise_m_per_m2)
+  in_range = sampled_depth < MAX_FLOOR_RANGE_M
+  height = rel[:, 2]
+  floor = in_range & (np.abs(height + centre[2])
                       < FLOOR_SEARCH_M + FLOOR_SIGMAS * sig)
-  design = np.column_stack([rel[:, :2], np.ones(len(rel))])
+  # np.column_stack's array (x, y, 1), filled without its list and copies.
+  design = np.empty((len(rel), 3))
+  design[:, :2] = rel[:, :2]
+  design[:, 2] = 1.0
   plane = None
   for _ in range(3):
-    if floor.mean() < MIN_FLOOR_FRACTION:
+    if _fraction(floor) < MIN_FLOOR_FRACTION:
       return None
     # z = a x + b y + c over the floor points, relative to the camera, by
-    # its normal equations.
-    a = design[floor]
-    plane = np.linalg.solve(a.T @ a, a.T @ rel[floor, 2])
-    residual = rel[:, 2] - design @ plane
+    # its normal equations. The rows are taken by their indices, the same
+    # arrays as a boolean mask's at a fraction of its cost.
+    rows = np.flatnonzero(floor)
+    a = design.take(rows, axis=0)
+    plane = np.linalg.solve(a.T @ a, a.T @ height.take(rows))
+    residual = height - design @ plane
     floor = in_range & (
         np.abs(residual) < FLOOR_TOLERANCE_M + FLOOR_SIGMAS * sig)
-  if floor.mean() < MIN_FLOOR_FRACTION:
+  if _fraction(floor) < MIN_FLOOR_FRACTION:
     return None
   normal = np.array([-plane[0], -plane[1], 1.0])
   normal /= np.linalg.norm(normal)
@@ -199,12 +216,19 @@ def see_floor(depth_m, camera, body_position, body_quaternion,
   # The camera's height is its distance from the plane (c < 0 below it).
   camera_height_m = -plane[2] * normal[2]
   corrected_centre = np.array([centre[0], centre[1], camera_height_m])
-  return FloorView(sigma_m=sigma, centre_m=corrected_centre,
+  return FloorView(centre_m=corrected_centre,
                    camera_to_world=level @ camera_to_world,
                    tilt_correction_rad=tilt,
-                   near=depth < MAX_FLOOR_RANGE_M, depth_m=depth,
+                   depth_m=depth,
                    unit_rays=rays, estimated_camera_to_world=camera_to_world,
-                   plane=plane, level=level)
+                   plane=plane, level=level,
+                   depth_noise_m_per_m2=depth_noise_m_per_m2)
+
+
+def _fraction(mask):
+  """mask.mean() of a boolean array: its count over its size, the same
+  float (the count is summed exactly, then divided once)."""
+  return np.count_nonzero(mask) / mask.size
 
 
 def _relative_points(depth_m, unit_rays, camera_to_world):
