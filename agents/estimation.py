@@ -116,6 +116,14 @@ class VehicleState:
   def external_accel_std_m_s2(self):
     return np.sqrt(self.covariance.diagonal()[_D])
 
+  def with_position(self, position):
+    """This state at another position, every other field the same object
+    (dataclasses.replace's result without its walk over the fields)."""
+    return VehicleState(
+        self.time_s, position, self.velocity, self.quaternion, self.body_rates,
+        self.gyro_bias_rad_s, self.accel_bias_m_s2, self.external_accel_m_s2,
+        self.external_force_n, self.covariance)
+
 
 @dataclasses.dataclass
 class _Nominal:

@@ -13,8 +13,6 @@ loop:
       timestep = env.step(agent.step(timestep))
 """
 
-import dataclasses
-
 import numpy as np
 
 from agents import control
@@ -191,7 +189,7 @@ class ScriptedAgent:
     source's, whose bias the down camera's floor fits have measured."""
     if not self.height_bias.active:
       return state
-    return dataclasses.replace(state, position=state.position - np.array(
+    return state.with_position(state.position - np.array(
         [0.0, 0.0, self.height_bias.bias_m]))
 
   def _start(self, time_s, position, obs):
@@ -362,5 +360,8 @@ def _pose_sigma_m(state):
   camera (the floor fit takes out roll and pitch, not yaw) over the half
   metre from the camera's foot where things are seen.
   """
-  return float(np.hypot(np.max(state.position_std_m[:2]),
-                        state.attitude_std_rad[2] * 0.5))
+  sx, sy, _ = state.position_std_m.tolist()
+  # np.max's pick of the two (a NaN wins), on floats: its sign of zero
+  # aside, which the hypotenuse drops.
+  worst = sx if sx >= sy or sx != sx else sy
+  return float(np.hypot(worst, state.attitude_std_rad[2] * 0.5))
