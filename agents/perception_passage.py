@@ -90,9 +90,9 @@ def detect_passage(image, depth_m, camera, body_position, body_quaternion,
   x = points[..., 0]
   # The front face is the largest plane of wall across the view: the most
   # common x of wall points (the members' and the side faces' are spread).
-  counts, bin_edges = np.histogram(
-      x[wall], bins=np.arange(x[wall].min(), x[wall].max() + 0.1, 0.05))
-  mode = int(np.argmax(counts))
+  wall_x = x[wall]
+  bin_edges = np.arange(wall_x.min(), wall_x.max() + 0.1, 0.05)
+  mode = int(np.argmax(_histogram(wall_x, bin_edges)))
   tolerance = FACE_TOLERANCE_M + 3 * sigma
   near_face = wall & (np.abs(x - bin_edges[mode] - 0.025) < tolerance)
   if near_face.sum() < MIN_FACE_PX:
@@ -106,11 +106,9 @@ def detect_passage(image, depth_m, camera, body_position, body_quaternion,
   nearer = ~face & ~beyond & ~floor_before
 
   rgb = np.asarray(image, dtype=np.float32)
-  gaps = [(row, *edges) for row in np.nonzero(face.any(axis=1))[0]
-          if (edges := _row_gap(face[row], beyond[row], nearer[row]))]
-  if len(gaps) < MIN_EDGE_ROWS:
+  gap_rows, last_left, last_right = _row_gaps(face, beyond, nearer)
+  if len(gap_rows) < MIN_EDGE_ROWS:
     return None
-  gap_rows, last_left, last_right = np.array(gaps).T
   # Each edge's five pixels outward from the face, then placed within.
   outward = np.arange(-2, 3)
   lefts = (gap_rows, last_left + _edge_offsets(
@@ -178,29 +176,56 @@ def _side_face_y(points, inner, edge_y):
   return median_y, float(np.median(np.abs(y - median_y))), int(y.size)
 
 
-def _row_gap(face, beyond, nearer):
-  """The last face pixels (columns) either side of one row's gap, or None.
+def _histogram(values, bin_edges):
+  """np.histogram(values, bin_edges)'s counts, the same integers: each value
+  falls in the bin whose left edge is the last at or below it, the last bin
+  closed on the right. np.histogram sorts the values to count them; the
+  values here are finite (their min and max made the edges)."""
+  bins = len(bin_edges) - 1
+  index = np.searchsorted(bin_edges, values, side='right') - 1
+  index[values == bin_edges[-1]] = bins - 1
+  return np.bincount(index[(index >= 0) & (index < bins)], minlength=bins)
 
-  The gap is the widest run of non-face pixels with face on both sides,
-  every pixel of it beyond the face; the three face pixels on each side and
-  the two gap pixels by each edge are needed to unmix its colours.
+
+def _row_gaps(face, beyond, nearer):
+  """Each row's last face pixels (columns) either side of its gap.
+
+  Returns the rows that have one, their left and their right columns
+  (int arrays, rows ascending). A row's gap is the widest run of non-face
+  pixels with face on both sides (the first of the widest), every pixel of
+  it beyond the face and none nearer; the three face pixels on each side
+  and the two gap pixels by each edge are needed to unmix its colours. A
+  row needs four face pixels, a run of at least 5 columns between the two
+  and two pixels of the frame beyond either. All rows at once, the same
+  integers as a loop over them.
   """
-  cols = np.nonzero(face)[0]
-  if cols.size < 4:
-    return None
-  steps = np.diff(cols)
-  k = int(np.argmax(steps))
-  if steps[k] < 5:
-    return None
-  left, right = int(cols[k]), int(cols[k + 1])
-  if left < 2 or right + 2 >= face.size:
-    return None
-  gap = slice(left + 1, right)
-  if not beyond[gap].all() or nearer[gap].any():
-    return None
-  if not (face[left - 2:left + 1].all() and face[right:right + 3].all()):
-    return None
-  return left, right
+  rows, cols = np.nonzero(face)  # Row by row, columns ascending.
+  # Each pair of consecutive face pixels of one row, and its run.
+  pair = np.flatnonzero(rows[1:] == rows[:-1])
+  if pair.size == 0:
+    return pair, pair, pair
+  runs = cols[pair + 1] - cols[pair]
+  pair_rows = rows[pair]
+  starts = np.flatnonzero(np.concatenate(
+      [[True], pair_rows[1:] != pair_rows[:-1]]))
+  sizes = np.diff(np.append(starts, pair.size))
+  # The first pair of each row with its widest run.
+  widest = np.maximum.reduceat(runs, starts)
+  first = np.minimum.reduceat(
+      np.where(runs == np.repeat(widest, sizes), np.arange(pair.size),
+               pair.size), starts)
+  row, left = pair_rows[starts], cols[pair[first]]
+  right = cols[pair[first] + 1]
+  width = face.shape[1]
+  keep = (sizes >= 3) & (widest >= 5) & (left >= 2) & (right + 2 < width)
+  row, left, right = row[keep], left[keep], right[keep]
+  # Pixels of a row's gap that are not beyond the face, or are nearer.
+  blocked = np.cumsum(~beyond | nearer, axis=1)
+  clear = blocked[row, right - 1] == blocked[row, left]
+  flanked = (face[row, left - 2] & face[row, left - 1] & face[row, right + 1]
+             & face[row, right + 2])
+  keep = clear & flanked
+  return row[keep], left[keep], right[keep]
 
 
 def _edge_offsets(colours):
