@@ -203,8 +203,13 @@ def see_floor(depth_m, camera, body_position, body_quaternion,
     a = design.take(rows, axis=0)
     plane = np.linalg.solve(a.T @ a, a.T @ height.take(rows))
     residual = height - design @ plane
+    fitted = floor
     floor = in_range & (
         np.abs(residual) < FLOOR_TOLERANCE_M + FLOOR_SIGMAS * sig)
+    # The same points again would give the same plane and points: the
+    # fit has settled.
+    if np.array_equal(floor, fitted):
+      break
   if _fraction(floor) < MIN_FLOOR_FRACTION:
     return None
   normal = np.array([-plane[0], -plane[1], 1.0])
