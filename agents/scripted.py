@@ -333,14 +333,35 @@ class ScriptedAgent:
     refused). A noisy camera's same image is the same frame.
     """
     previous, previous_s = self._last_frames.get(camera, (None, -np.inf))
-    if previous is not None and np.array_equal(previous, frame):
+    current = _frame_contents(frame)
+    if previous is not None and _same_contents(previous, current):
       sheet = self._data_sheet
       period_s = 1.0 / getattr(sheet, f'{camera}_camera_hz')
       if (sheet.camera_noise_sigma_levels > 0
           or time_s - previous_s < period_s - self._dt_s / 2):
         return False
-    self._last_frames[camera] = (np.array(frame, copy=True), time_s)
+    self._last_frames[camera] = (current, time_s)
     return True
+
+
+def _frame_contents(frame):
+  """A frame as `_same_contents` compares it: an integer image (a camera's
+  8-bit colours) as its shape, type and bytes, anything else as a copy."""
+  frame = np.asarray(frame)
+  if frame.dtype.kind in 'iu':
+    return frame.shape, frame.dtype, frame.tobytes()
+  return np.array(frame, copy=True)
+
+
+def _same_contents(a, b):
+  """np.array_equal of two frames' contents. Integer images of one type
+  are equal exactly when their shapes and bytes are, compared at a third
+  of array_equal's cost."""
+  if isinstance(a, tuple) and isinstance(b, tuple) and a[1] == b[1]:
+    return a[0] == b[0] and a[2] == b[2]
+  a, b = (np.frombuffer(c[2], c[1]).reshape(c[0]) if isinstance(c, tuple)
+          else c for c in (a, b))
+  return np.array_equal(a, b)
 
 
 def _bias_drift_sigma_m(data_sheet, interval_s):
