@@ -24,7 +24,11 @@ a box's outline is square-cornered, a sphere's round, which the fourfold
 moment |sum w (z - mean)^4| of the shadow tells apart.
 
 The payload is the object nearest the brief's nominal pickup; the others are
-distractors. An object cut by the image border, or touching something near
+distractors. Every payload stands as high as it is wide (a cube, a sphere, a
+lying cylinder), and an object that does not is a distractor wherever it lies:
+a flat box or a low upright cylinder read as a 0.12 m cylinder stands 0.08 m
+(random_any 121999420 and 525698223 realistic: the payload rolled out of view
+at the take-off, and the agent went down on such a box by the pickup). An object cut by the image border, or touching something near
 the camera (a member), is not measured: it is reported as not seen.
 """
 
@@ -53,6 +57,14 @@ MIN_CONTRAST_LEVELS = 30.0
 # and 0 for a disc: at least 0.42 for boxes, at most 0.13 for spheres.
 CYLINDER_MIN_ASPECT = 1.13
 BOX_MIN_SQUARENESS = 0.27
+# A payload's measured top stands at least this share of its width (frames
+# of payloads in realistic missions: 0.86 and more, but for two of a box
+# misread as a sphere from far aside, 0.67; the flat box distractor 0.59-0.67);
+# a box's top face spans at most this many edges (payloads 1.07, the flat
+# distractor 2.2).
+MIN_TOP_OF_WIDTH = 0.75
+MAX_TOP_FACE_OF_EDGE = 1.4
+MIN_FACE_PX = 9
 
 
 @dataclasses.dataclass(frozen=True)
@@ -79,6 +91,9 @@ class PayloadEstimate:
   width_sigma_m: float = 0.0
   shape_margin: float = 1.0
   frames: int = 1  # Frames combined into this estimate (`beliefs`).
+  # Whether it stands as high as it is wide, as a payload does; False: a
+  # distractor, never taken for the payload.
+  payload_shaped: bool = True
 
 
 def detect_payload(image, depth_m, camera, body_position, body_quaternion,
@@ -149,7 +164,8 @@ def detect_objects(image, frame, camera, image_noise_levels=0.0):
 
 
 def nearest_object(objects, cut, pickup_xy_m, like=None):
-  """The object nearest `pickup_xy_m`; None if a cut region is nearer.
+  """The payload-shaped object nearest `pickup_xy_m`; None if a cut region
+  is nearer.
 
   With `like` (width_m, shape or None for any, tolerance as a fraction of
   the width), only objects of that shape and width are candidates: from
@@ -158,6 +174,7 @@ def nearest_object(objects, cut, pickup_xy_m, like=None):
   not counted).
   """
   pickup = np.asarray(pickup_xy_m, float)
+  objects = [o for o in objects if o.payload_shaped]
   if like is not None:
     width_m, shape, tolerance = like
     objects = [o for o in objects if shape in (None, o.shape)
@@ -251,6 +268,11 @@ def _measure(rgb, region, height, smooth, sigma, frame, camera, window,
     edge = float(np.median(height[on_top]))
     n_top = int(on_top.sum())
     top_points = frame.points_m[window][on_top]
+    # A square face's variance along its diagonal, as along an edge, is
+    # edge^2 / 12 (too few points on top, from high up, tell nothing).
+    face_m = (np.sqrt(12 * np.linalg.eigvalsh(np.cov(top_points[:, :2].T))[-1])
+              if n_top >= MIN_FACE_PX else edge)
+    payload_shaped = face_m <= MAX_TOP_FACE_OF_EDGE * edge
     position, yaw = _box_centre(shadow, silhouette, top_points)
     width, length = edge, edge
     width_sigma = np.hypot(depth_sigma / np.sqrt(n_top), 0.002)
@@ -265,11 +287,13 @@ def _measure(rgb, region, height, smooth, sigma, frame, camera, window,
     length, yaw = width, 0.0
     width_sigma = np.hypot(2 * outline_sigma_m, 0.002)
     position_sigma = outline_sigma_m
+    payload_shaped = top >= MIN_TOP_OF_WIDTH * width
   else:
     position, width, length, yaw = _invert_cylinder(shadow, silhouette, foot,
                                                     camera_height_m)
     width_sigma = np.hypot(2 * outline_sigma_m, 0.002)
     position_sigma = outline_sigma_m
+    payload_shaped = top >= MIN_TOP_OF_WIDTH * width
   if not 0 < width < min(camera_height_m, MAX_OBJECT_HEIGHT_M):
     return None
   position_sigma = float(np.hypot(position_sigma, 0.002))
@@ -278,7 +302,7 @@ def _measure(rgb, region, height, smooth, sigma, frame, camera, window,
       length_m=float(length), height_m=float(width), shape=shape,
       yaw_rad=float(yaw), pixel_area=float(coverage.sum()),
       position_sigma_m=position_sigma, width_sigma_m=float(width_sigma),
-      shape_margin=margin)
+      shape_margin=margin, payload_shaped=bool(payload_shaped))
 
 
 def _moments(points, weights):

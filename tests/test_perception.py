@@ -293,6 +293,21 @@ def test_the_nearest_object_to_the_pickup_is_the_payload():
   assert perception_payload.nearest_object([], no_cut, (2.0, 0.0)) is None
 
 
+def test_an_object_lower_than_wide_is_never_the_payload():
+  flat = perception_payload.PayloadEstimate(
+      position_xy_m=np.array([2.05, 0.0]), width_m=0.12, length_m=0.18,
+      height_m=0.12, shape='cylinder', yaw_rad=0.0, pixel_area=40.0,
+      payload_shaped=False)
+  payload = perception_payload.PayloadEstimate(
+      position_xy_m=np.array([2.6, 0.4]), width_m=0.15, length_m=0.15,
+      height_m=0.15, shape='box', yaw_rad=0.0, pixel_area=45.0)
+  no_cut = np.zeros((0, 2))
+  assert perception_payload.nearest_object(
+      [flat, payload], no_cut, (2.0, 0.0)) is payload
+  assert perception_payload.nearest_object(
+      [flat], no_cut, (2.0, 0.0), like=(0.12, None, 0.35)) is None
+
+
 # -- Passage ------------------------------------------------------------------
 
 # From 1.0-1.6 m up, 0.8-2.0 m before the barrier, the corridor's centre line

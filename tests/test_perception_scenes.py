@@ -96,6 +96,38 @@ def test_distractors_are_seen_and_ignored():
   assert crowded >= 3
 
 
+def test_flat_distractors_are_not_payload_shaped():
+  """Seen from the heights the agent scouts and aligns from, the flat box
+  distractor (0.18 x 0.12 x 0.08 m) is measured but never payload-shaped;
+  the payload always is, from there and from higher up."""
+  flat_seen = 0
+  for seed in range(24):
+    env = _scene(seed)
+    camera = env.task.calibration.down_camera
+    box = env.physics.bind(env.task.arena.scenery.distractors[0]).xpos
+    if box[2] < -1.0:
+      continue
+    rng = np.random.default_rng(seed)
+    for height_m in (1.2, 1.5, 2.0):
+      position = (*(box[:2] + rng.uniform(-0.2, 0.2, 2)), height_m)
+      quaternion = helpers._quaternion(*rng.uniform(-0.05, 0.05, 3))
+      image, depth = _noisy_view(env, 'down', position, quaternion, rng)
+      floor = perception.see_floor(depth, camera, position, quaternion,
+                                   helpers.DEPTH_NOISE_M_PER_M2)
+      objects, _ = perception_payload.detect_objects(
+          image, floor, camera, helpers.IMAGE_NOISE_LEVELS)
+      near = [o for o in objects
+              if np.linalg.norm(o.position_xy_m - box[:2]) < 0.1]
+      truth_xy = helpers._payload_xy(env)
+      for o in objects:
+        if np.linalg.norm(o.position_xy_m - truth_xy) < 0.05:
+          assert o.payload_shaped, (seed, height_m, o)
+      if near and height_m <= 1.5:
+        flat_seen += 1
+        assert not near[0].payload_shaped, (seed, height_m, near[0])
+  assert flat_seen >= 6
+
+
 @pytest.mark.parametrize('seed', SEEDS)
 def test_passage_in_varied_scenes(seed):
   env = _scene(seed)
