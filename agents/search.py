@@ -26,7 +26,19 @@ barrier (in the realistic sweep at c8ba0a0, replayed against the
 simulator's truth in a scratch script, five cylinders stopped at |y|
 2.78-2.92 m and one against the barrier) are cut by the wall's depth in
 the view and not taken; there the open members, reaching 0.66 m, could not
-get round them anyway, and the refusal is right. A cylinder that rolls for
+get round them anyway, and the refusal is right. Its reason is
+`payload_not_found`, not `payload_too_close_to_wall`: the hub keeps the
+open reach and a margin (0.96 m) from a side wall, from where at the
+alignment height only the wall's foot is in view, at the image's border,
+and its face's depth joins the payload's into one region cut by the border
+(random_any 3191017431: such regions along y -2.97 m, the payload's at
+(2.56, -2.82), seen from (1.83, -1.83) at 1.2 m). A survey from higher up
+might see it whole, but a roll to the wall takes 6-12 s, and after about
+19 s of a 60 s mission no survey fits (`_search_time_allows`: 5 s and the
+36 s the rest needs). Replayed at f83f90a against the truth: random_any 3191017431,
+476126942, 2553526187 and 2178687036 realistic within 5 mm of a side wall,
+71173957 against the corridor wall's face, 254224337 0.12 m from a side
+wall (too near for the members that must close round it). A cylinder that rolls for
 many seconds, faster than a descent can catch (random_any 3314071947 and
 1421912839 realistic: 0.14-0.22 m/s), is followed until the grasp and the
 rest of the mission no longer fit (`no_time_to_grasp`).
