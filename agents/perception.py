@@ -84,6 +84,19 @@ def _unit_depth_rays(camera):
   return rays
 
 
+# The fit's pixels: every FIT_STRIDE-th each way.
+_FIT_SAMPLE = (slice(1, None, FIT_STRIDE), slice(1, None, FIT_STRIDE))
+
+
+@functools.lru_cache(maxsize=8)
+def _fit_rays(camera):
+  """`_unit_depth_rays` at the fit's pixels, as a contiguous array (a
+  product with it reads it at half the cost of the strided view)."""
+  rays = np.ascontiguousarray(_unit_depth_rays(camera)[_FIT_SAMPLE])
+  rays.setflags(write=False)
+  return rays
+
+
 def depth_sigma_m(depth_m, depth_noise_m_per_m2):
   """The data sheet's depth noise at each range (m)."""
   return depth_noise_m_per_m2 * np.square(depth_m)
@@ -178,9 +191,8 @@ def see_floor(depth_m, camera, body_position, body_quaternion,
   # Their points relative to the camera centre, in world axes, are those of
   # the whole frame's (`FloorView.relative_m`) at these pixels, and their
   # depth sigmas those of `FloorView.sigma_m` (elementwise products).
-  sample = (slice(1, None, FIT_STRIDE), slice(1, None, FIT_STRIDE))
-  sampled_depth = depth[sample]
-  rel = _relative_points(sampled_depth, rays[sample],
+  sampled_depth = depth[_FIT_SAMPLE]
+  rel = _relative_points(sampled_depth, _fit_rays(camera),
                          camera_to_world).reshape(-1, 3)
   sampled_depth = sampled_depth.ravel()
   sig = depth_sigma_m(sampled_depth, depth_noise_m_per_m2)
