@@ -90,9 +90,9 @@ def detect_passage(image, depth_m, camera, body_position, body_quaternion,
   x = points[..., 0]
   # The front face is the largest plane of wall across the view: the most
   # common x of wall points (the members' and the side faces' are spread).
-  wall_x = x[wall]
-  bin_edges = np.arange(wall_x.min(), wall_x.max() + 0.1, 0.05)
-  mode = int(np.argmax(_histogram(wall_x, bin_edges)))
+  counts, bin_edges = np.histogram(
+      x[wall], bins=np.arange(x[wall].min(), x[wall].max() + 0.1, 0.05))
+  mode = int(np.argmax(counts))
   tolerance = FACE_TOLERANCE_M + 3 * sigma
   near_face = wall & (np.abs(x - bin_edges[mode] - 0.025) < tolerance)
   if near_face.sum() < MIN_FACE_PX:
@@ -174,17 +174,6 @@ def _side_face_y(points, inner, edge_y):
   y = y[near]
   median_y = float(np.median(y))
   return median_y, float(np.median(np.abs(y - median_y))), int(y.size)
-
-
-def _histogram(values, bin_edges):
-  """np.histogram(values, bin_edges)'s counts, the same integers: each value
-  falls in the bin whose left edge is the last at or below it, the last bin
-  closed on the right. np.histogram sorts the values to count them; the
-  values here are finite (their min and max made the edges)."""
-  bins = len(bin_edges) - 1
-  index = np.searchsorted(bin_edges, values, side='right') - 1
-  index[values == bin_edges[-1]] = bins - 1
-  return np.bincount(index[(index >= 0) & (index < bins)], minlength=bins)
 
 
 def _row_gaps(face, beyond, nearer):
