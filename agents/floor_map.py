@@ -85,7 +85,10 @@ class FloorMap:
     points = frame.points_m
     raised = far & (frame.height_m > np.maximum(
         p.min_height_m, p.height_sigmas * frame.sigma_m))
-    self._seen.update(self._keys(points[frame.floor & far]).tolist())
+    # Each cell once: a frame's floor covers a few hundred cells with
+    # thousands of points, and np.unique sorts them faster than a set
+    # takes them one by one.
+    self._seen.update(np.unique(self._keys(points[frame.floor & far])).tolist())
     xy = points[raised][:, :2]
     keys, cell, counts = np.unique(self._keys(xy), return_inverse=True,
                                    return_counts=True)
