@@ -39,6 +39,7 @@ import collections
 import dataclasses
 import itertools
 import math
+import operator
 
 import numpy as np
 
@@ -256,6 +257,7 @@ class StateEstimator:
     self._force_var = None  # Of the external acceleration, if force-only.
     self._thrust_n = 0.0
     self._history = collections.deque(maxlen=self._history_steps + 1)
+    self._ahead = None  # The last look-ahead's first motion (`_predict`).
     self.state = None
 
   def past_state(self, age_s):
@@ -328,11 +330,18 @@ class StateEstimator:
     # And from there to now, the state alone: the covariance ahead of the
     # filter grows by the process noise of the steps in between.
     nominal = self._nominal.copy()
+    ahead = None
     for before, after in itertools.pairwise(self._samples):
-      self._predict(nominal, before, after)
-    covariance = self._covariance.copy()
+      motion = self._predict(nominal, before, after)
+      ahead = ahead or motion
+    # The next step's filter predicts this first step again, from the same
+    # state and samples, before its covariance: kept for it.
+    self._ahead = ahead
     if len(self._samples) > 1:
-      covariance += self._process_noise_of_steps[len(self._samples) - 1]
+      covariance = (self._covariance
+                    + self._process_noise_of_steps[len(self._samples) - 1])
+    else:
+      covariance = self._covariance.copy()
     if self._exact_pose:
       nominal.position, nominal.velocity = position.tolist(), velocity.tolist()
       nominal.quaternion = quaternion.tolist()
@@ -366,34 +375,46 @@ class StateEstimator:
     """One control step with the IMU samples at its ends.
 
     Replaces `nominal`'s fields and, if given, propagates `covariance` in
-    place.
+    place. Returns the step's motion, (its inputs, its results); a motion
+    kept in `_ahead` whose inputs are these very objects (never written
+    into) is taken as it is.
     """
     dt = self._dt
-    bgx, bgy, bgz = nominal.gyro_bias
-    bax, bay, baz = nominal.accel_bias
-    (g0x, g0y, g0z), (g1x, g1y, g1z) = before.gyro_list, after.gyro_list
-    (a0x, a0y, a0z), (a1x, a1y, a1z) = before.accel_list, after.accel_list
-    rates = (0.5 * (g0x + g1x) - bgx, 0.5 * (g0y + g1y) - bgy,
-             0.5 * (g0z + g1z) - bgz)
-    sx, sy, sz = (0.5 * (a0x + a1x) - bax, 0.5 * (a0y + a1y) - bay,
-                  0.5 * (a0z + a1z) - baz)
-    q0 = nominal.quaternion
-    step = _exp_floats(rates[0] * dt, rates[1] * dt, rates[2] * dt)
-    q1 = _unit_floats(_multiply_floats(q0, step))
-    r0, r1 = _rotation_floats(q0), _rotation_floats(q1)
-    m = [0.5 * (u + w) for u, w in zip(r0, r1)]
-    ax = m[0] * sx + m[1] * sy + m[2] * sz
-    ay = m[3] * sx + m[4] * sy + m[5] * sz
-    az = m[6] * sx + m[7] * sy + m[8] * sz - GRAVITY_M_S2
-    px, py, pz = nominal.position
-    vx, vy, vz = nominal.velocity
-    half = 0.5 * dt * dt
-    nominal.position = [px + vx * dt + half * ax, py + vy * dt + half * ay,
-                        pz + vz * dt + half * az]
-    nominal.velocity = [vx + ax * dt, vy + ay * dt, vz + az * dt]
+    inputs = (before, after, nominal.position, nominal.velocity,
+              nominal.quaternion, nominal.gyro_bias, nominal.accel_bias)
+    ahead = self._ahead
+    if ahead is not None and all(map(operator.is_, ahead[0], inputs)):
+      motion = ahead
+      position, velocity, q1, m, (sx, sy, sz), step = ahead[1]
+    else:
+      bgx, bgy, bgz = nominal.gyro_bias
+      bax, bay, baz = nominal.accel_bias
+      (g0x, g0y, g0z), (g1x, g1y, g1z) = before.gyro_list, after.gyro_list
+      (a0x, a0y, a0z), (a1x, a1y, a1z) = before.accel_list, after.accel_list
+      rates = (0.5 * (g0x + g1x) - bgx, 0.5 * (g0y + g1y) - bgy,
+               0.5 * (g0z + g1z) - bgz)
+      sx, sy, sz = (0.5 * (a0x + a1x) - bax, 0.5 * (a0y + a1y) - bay,
+                    0.5 * (a0z + a1z) - baz)
+      q0 = nominal.quaternion
+      step = _exp_floats(rates[0] * dt, rates[1] * dt, rates[2] * dt)
+      q1 = _unit_floats(_multiply_floats(q0, step))
+      r0, r1 = _rotation_floats(q0), _rotation_floats(q1)
+      m = [0.5 * (u + w) for u, w in zip(r0, r1)]
+      ax = m[0] * sx + m[1] * sy + m[2] * sz
+      ay = m[3] * sx + m[4] * sy + m[5] * sz
+      az = m[6] * sx + m[7] * sy + m[8] * sz - GRAVITY_M_S2
+      px, py, pz = nominal.position
+      vx, vy, vz = nominal.velocity
+      half = 0.5 * dt * dt
+      position = [px + vx * dt + half * ax, py + vy * dt + half * ay,
+                  pz + vz * dt + half * az]
+      velocity = [vx + ax * dt, vy + ay * dt, vz + az * dt]
+      motion = (inputs, (position, velocity, q1, m, (sx, sy, sz), step))
+    nominal.position, nominal.velocity = position, velocity
     nominal.quaternion = q1
     if covariance is None:
-      return
+      return motion
+    half = 0.5 * dt * dt
     mean_rotation = np.array(m).reshape(3, 3)
     rotated_skew = mean_rotation @ np.array(
         [[0.0, -sz, sy], [sz, 0.0, -sx], [-sy, sx, 0.0]])
@@ -405,6 +426,7 @@ class StateEstimator:
     phi[_TH, _TH] = np.array(_rotation_floats(step)).reshape(3, 3).T
     covariance[:] = phi @ covariance @ phi.T
     covariance += self._process_noise
+    return motion
 
   def _update(self, position, velocity, quaternion, sample):
     """Fuses the pose of the filter's time and the external acceleration
