@@ -12,6 +12,7 @@ import dataclasses
 
 import numpy as np
 
+from agents import perception
 from agents import perception_fusion
 
 
@@ -86,8 +87,8 @@ class Beliefs:
     return dataclasses.replace(
         same[-1], position_xy_m=np.array([x, y]), width_m=float(width),
         height_m=float(width),
-        length_m=float(np.median([e.length_m for e in same])),
-        yaw_rad=float(np.median([e.yaw_rad for e in same])),
+        length_m=perception.median([e.length_m for e in same]),
+        yaw_rad=perception.median([e.yaw_rad for e in same]),
         position_sigma_m=float(max(sigma_x, sigma_y)),
         width_sigma_m=float(sigma_width), frames=fused.frames)
 

@@ -108,6 +108,28 @@ def quantile(values, q):
   return float(np.partition(values, k)[k])
 
 
+def median(values):
+  """float(np.median(values)), the same float without its 20 us of
+  overhead for float64 values (any shape): the middle value (or the two
+  middle ones' mean) of their partition, summed from +0.0 as numpy's mean
+  sums (so -0.0 medians come out +0.0), and NaN when any value is NaN.
+  Other types, which np.median averages in their own precision, and no
+  values at all, are np.median's."""
+  values = np.asarray(values)
+  if values.dtype != np.float64 or values.size == 0:
+    return float(np.median(values))
+  values = values.ravel()
+  n = values.size
+  half = n // 2
+  middle = [half - 1, half] if n % 2 == 0 else [half]
+  part = np.partition(values, middle + [n - 1])
+  if math.isnan(part[n - 1]):
+    return float(part[n - 1])
+  if n % 2:
+    return 0.0 + float(part[half])
+  return (0.0 + float(part[half - 1]) + float(part[half])) / 2
+
+
 @dataclasses.dataclass(frozen=True)
 class FloorView:
   """One depth frame turned into points over a level floor at z = 0.

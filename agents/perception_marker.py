@@ -94,8 +94,8 @@ def marker_in_frame(image, frame, camera, brief_centre_xy_m, brief_error_m,
   raised = cv2.remap(frame.height_m.astype(np.float32), map_u, map_v,
                      cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT,
                      borderValue=np.inf)
-  seen = (top >= 0) & (raised < HIDDEN_ABOVE_M + 3 * float(
-      np.median(frame.sigma_m)))
+  seen = (top >= 0) & (raised < HIDDEN_ABOVE_M + 3 * perception.median(
+      frame.sigma_m))
   if not seen.any():
     return None
   # Hidden cells take the seen cells' mean: they then neither match nor

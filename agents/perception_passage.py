@@ -97,7 +97,7 @@ def detect_passage(image, depth_m, camera, body_position, body_quaternion,
   near_face = wall & (np.abs(x - bin_edges[mode] - 0.025) < tolerance)
   if near_face.sum() < MIN_FACE_PX:
     return None
-  entrance_x_m = float(np.median(x[near_face]))
+  entrance_x_m = perception.median(x[near_face])
   face = wall & (np.abs(x - entrance_x_m) < tolerance)
   beyond = (x > entrance_x_m + tolerance) | (
       ~wall & (distance > MIN_RANGE_M) & (x > entrance_x_m - tolerance))
@@ -123,11 +123,11 @@ def detect_passage(image, depth_m, camera, body_position, body_quaternion,
                                  rows_px)
     t = (entrance_x_m - frame.centre_m[0]) / rays[:, 0]
     y = frame.centre_m[1] + t * rays[:, 1]
-    median_y = float(np.median(y))
-    spread = float(np.median(np.abs(y - median_y)))
+    median_y = perception.median(y)
+    spread = perception.median(np.abs(y - median_y))
     if spread > EDGE_MAX_SPREAD_M:
       return None
-    pixel_m = float(np.median(t)) / camera.fx_px
+    pixel_m = perception.median(t) / camera.fx_px
     # The wall's inner side face, where seen, is the plane y = edge itself:
     # its many points place it better than the crease between it and the
     # front face, which depth blurs.
@@ -140,7 +140,7 @@ def detect_passage(image, depth_m, camera, body_position, body_quaternion,
       # is their own part. Depth noise at the edge moves it by whole pixels
       # alike in every row (measured: a third of its sigma), and in ideal
       # frames the sub-pixel unmixing is good to half a pixel.
-      edge_noise_m = 0.3 * float(np.median(sigma[face]))
+      edge_noise_m = 0.3 * perception.median(sigma[face])
       sigma_y = np.hypot(1.4826 * spread / np.sqrt(len(y)),
                          np.hypot(0.5 * pixel_m, edge_noise_m))
     edge_y.append(median_y)
@@ -172,8 +172,8 @@ def _side_face_y(points, inner, edge_y):
   if near.sum() < MIN_SIDE_FACE_PX:
     return None
   y = y[near]
-  median_y = float(np.median(y))
-  return median_y, float(np.median(np.abs(y - median_y))), int(y.size)
+  median_y = perception.median(y)
+  return median_y, perception.median(np.abs(y - median_y)), int(y.size)
 
 
 def _row_gaps(face, beyond, nearer):

@@ -133,6 +133,25 @@ def test_rotation_from_quaternion_matches_mujoco():
                                expected.reshape(3, 3), atol=1e-12)
 
 
+def test_median_is_numpys_to_the_bit():
+  # Odd and even counts, ties, signed zeros, NaN and infinities, and types
+  # np.median averages in their own precision.
+  rng = np.random.default_rng(0)
+  arrays = [rng.normal(size=n) for n in (1, 2, 3, 4, 7, 50, 51, 3000)]
+  arrays += [np.round(rng.normal(size=40), 1), np.array([-0.0, -0.0]),
+             np.array([-0.0, -0.0, -0.0]), np.array([2.0, -0.0, 0.0, 3.0]),
+             np.array([1.0, np.nan, 2.0]), np.array([np.inf, -np.inf, 1.0]),
+             rng.normal(size=9).astype(np.float32), np.arange(6),
+             rng.normal(size=(3, 4))]
+  for values in arrays:
+    with np.errstate(invalid='ignore'):
+      expected = float(np.median(values))
+    got = perception.median(values)
+    assert type(got) is float
+    assert np.array(got).tobytes() == np.array(expected).tobytes(), values
+  assert perception.median([0.1, 0.3]) == float(np.median([0.1, 0.3]))
+
+
 def test_floor_fit_undoes_a_tilted_and_high_pose_estimate():
   """The floor seen in depth corrects the estimate's roll, pitch and height."""
   env = morph_tasks.load('paper_box', seed=0)
