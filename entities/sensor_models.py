@@ -31,17 +31,25 @@ RETURNS_NEW_ARRAY = 'returns_new_array'
 class Block:
   """Rows of precomputed noise, refilled `size` at a time by `fill(size)`.
 
+  `fill` gives an array (its rows are the rows) or an iterator of rows.
   `take()` gives the next row (a view into the block: use it, do not keep
   it). The first block is filled at the first take, each next one when
   the last is used up: `fill` draws when one draw at a time would have.
   """
 
   def __init__(self, fill, size=256):
-    # An iterator's `__next__`: no Python frame per row. Each block's rows
-    # are made into a list of views when it is filled, so a take is a list
-    # iterator's step, not an array iterator's new view.
+    # An iterator's `__next__`: no Python frame per row.
     self.take = itertools.chain.from_iterable(
-        map(list, map(fill, itertools.repeat(size)))).__next__
+        map(_rows, map(fill, itertools.repeat(size)))).__next__
+
+
+def _rows(block):
+  """A block's rows: an array's as a list of views made when it is filled
+  (a take is then a list iterator's step, not an array iterator's new
+  view), an iterator as it is. Views are not tracked by the garbage
+  collector; a list of a block's tuples or lists would be a burst of
+  hundreds of tracked objects, enough to start a collection."""
+  return list(block) if isinstance(block, np.ndarray) else block
 
 
 class SensorModel(abc.ABC):
@@ -227,7 +235,7 @@ class ForcePads(SensorModel):
   """Force pads: white noise, then the ADC's quantum; never negative.
 
   Pads are untouched most of the time. The noise block holds, for each
-  sample, the noise (as floats) and the reading of pads that feel no force
+  sample, the noise and the reading of pads that feel no force
   (the formula on zeros, worked out for the whole block at once); the
   reader gives that reading when every pad reads zero. The sign of a zero
   never reaches a reading: the floor makes it 0.0. Otherwise the reader
@@ -240,9 +248,10 @@ class ForcePads(SensorModel):
     self._resolution_n = float(resolution_n)
 
     def fill(n):
+      # Rows of both as views, paired by `zip` as they are taken.
       noise = float(noise_n) * random_state.standard_normal((n, dim))
       untouched = np.maximum(quantize(0.0 + noise, self._resolution_n), 0.0)
-      return zip(noise.tolist(), untouched)
+      return zip(list(noise), list(untouched))
     self._noise = Block(fill)
 
   def __call__(self, value, random_state=None):
@@ -259,7 +268,7 @@ class ForcePads(SensorModel):
       if not any(forces):  # Every pad at zero, of either sign.
         return untouched  # A row of the block, used once, never changed.
       readings = []
-      for force, pad_noise in zip(forces, noise):
+      for force, pad_noise in zip(forces, noise.tolist()):
         reading = force + pad_noise
         if resolution_n > 0:
           reading = _rint(reading / resolution_n) * resolution_n

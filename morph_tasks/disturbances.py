@@ -74,7 +74,7 @@ class _NoisyGears:
   the same products, element by element, as one step at a time,
   with one copy a step instead of a dozen small numpy and list operations.
   `next` gives the step's gears (a view: copy it out, do not keep it) and
-  its thrust gears (the gears' thrust column) as a list of floats.
+  its thrust gears (the gears' thrust column) as a tuple of floats.
   """
 
   def __init__(self, random_state, nominal_gear, thrust_factor, noise_frac,
@@ -84,18 +84,27 @@ class _NoisyGears:
     self._thrust_factor = np.array(thrust_factor)
     self._noise_frac = noise_frac
     self._nominal_thrust_gear = nominal_gear[:, 2].copy()
-    self._next = batch
+    # The batch's steps, taken one by one; the first batch is drawn at the
+    # first step.
+    self._take = iter(()).__next__
 
   def next(self):
-    if self._next == self._batch:
-      draws = self._random_state.standard_normal(
-          (self._batch, len(self._thrust_factor)))
-      factors = self._thrust_factor * (1.0 + self._noise_frac * draws)
-      self._gears = self._nominal_gear * factors[:, :, None]
-      self._thrust_gears = (self._nominal_thrust_gear * factors).tolist()
-      self._next = 0
-    self._next += 1
-    return self._gears[self._next - 1], self._thrust_gears[self._next - 1]
+    try:
+      return self._take()
+    except StopIteration:
+      self._draw_batch()
+      return self._take()
+
+  def _draw_batch(self):
+    """The next `batch` steps' gears, handed out by `zip`: the thrust gears
+    from one flat list of floats, no list a step, so a batch makes no burst
+    of objects the garbage collector counts (see `Wind._step_batch`)."""
+    rotors = len(self._thrust_factor)
+    draws = self._random_state.standard_normal((self._batch, rotors))
+    factors = self._thrust_factor * (1.0 + self._noise_frac * draws)
+    gears = self._nominal_gear * factors[:, :, None]
+    thrust_gears = iter((self._nominal_thrust_gear * factors).ravel().tolist())
+    self._take = zip(gears, zip(*[thrust_gears] * rotors)).__next__
 
 
 class Wind:
@@ -120,45 +129,58 @@ class Wind:
     self._decay = math.exp(-dt_s / gust_time_constant_s)
     self._kick_m_s = (sigma_m_s * math.sqrt(1.0 - self._decay ** 2)).tolist()
     self._random_state, self._batch = random_state, batch
-    # Steps are worked out a batch at a time (`_step_batch`): a row of
-    # `_rows` per step, the current one at `_next - 1`; before the first
-    # step, the start alone.
-    self._rows = [[m + g for m, g in zip(self._mean_m_s, gust_m_s)]]
-    self._gust_m_s = gust_m_s  # The gusts at the batch's last row.
-    self._next = 1
+    # Steps are worked out a batch at a time (`_step_batch`) and taken one
+    # by one (`_take`, raising StopIteration when the batch is used up);
+    # before the first step, the start alone.
+    self._now_m_s = tuple(m + g for m, g in zip(self._mean_m_s, gust_m_s))
+    self._take = iter(()).__next__
+    self._gust_m_s = gust_m_s  # The gusts at the batch's last step.
 
   @property
   def velocity_m_s(self):
     """The air's velocity now (world frame)."""
-    return np.array(self._rows[self._next - 1])
+    return np.array(self._now_m_s)
 
   def step(self):
     """Advances the gusts by one step of `dt_s`; returns `velocity_m_s`
-    as the batch's list of three floats (read it, do not change it): the
-    floats are written into `opt.wind` one by one, cheaper than a view's
-    copy, and the rotor drag reads them as they are."""
-    if self._next == len(self._rows):
+    as a tuple of three floats: they are written into `opt.wind` one by
+    one, cheaper than a view's copy, and the rotor drag reads them as they
+    are."""
+    try:
+      self._now_m_s = self._take()
+    except StopIteration:
       self._step_batch()
-    self._next += 1
-    return self._rows[self._next - 1]
+      self._now_m_s = self._take()
+    return self._now_m_s
 
   def _step_batch(self):
     """The next `batch` steps, each a step of the recursion on the stream's
     normal draws in order (the same floats as one step at a time), in one
-    draw and one loop."""
+    draw and one loop.
+
+    Draws and steps are kept in flat lists of floats, three a step, and
+    handed out by `zip` as tuples: no list a step, so a batch makes no
+    burst of hundreds of objects the garbage collector counts (each burst
+    could start a collection, billed to the step that made it).
+    """
     decay = self._decay
     kick_x, kick_y, kick_z = self._kick_m_s
     mean_x, mean_y, mean_z = self._mean_m_s
     gust_x, gust_y, gust_z = self._gust_m_s
-    rows = []
-    for n_x, n_y, n_z in self._random_state.standard_normal(
-        (self._batch, 3)).tolist():
+    draws = iter(self._random_state.standard_normal(
+        (self._batch, 3)).ravel().tolist())
+    steps = []
+    append = steps.append
+    for n_x, n_y, n_z in zip(draws, draws, draws):
       gust_x = decay * gust_x + kick_x * n_x
       gust_y = decay * gust_y + kick_y * n_y
       gust_z = decay * gust_z + kick_z * n_z
-      rows.append([mean_x + gust_x, mean_y + gust_y, mean_z + gust_z])
+      append(mean_x + gust_x)
+      append(mean_y + gust_y)
+      append(mean_z + gust_z)
     self._gust_m_s = [gust_x, gust_y, gust_z]
-    self._rows, self._next = rows, 0
+    steps = iter(steps)
+    self._take = zip(steps, steps, steps).__next__
 
 
 class WorldDisturbances:

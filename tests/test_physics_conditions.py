@@ -87,7 +87,8 @@ def test_noisy_gears_are_the_step_by_step_products_across_batches():
     step = [f * (1.0 + frac * d) for f, d in zip(factor, n.tolist())]
     expected = nominal * np.array(step)[:, None]
     assert gear.tobytes() == expected.tobytes()
-    assert thrust_gear == [g * f for g, f in zip(nominal[:, 2].tolist(), step)]
+    assert list(thrust_gear) == [
+        g * f for g, f in zip(nominal[:, 2].tolist(), step)]
 
 
 # -- Air and wind -----------------------------------------------------------
