@@ -213,7 +213,10 @@ class ScriptedAgent:
     before the tips met a realistic sphere, and the grasp failed).
     """
     threshold = self.planner.grasp.parameters.contact_threshold_n
-    touching = bool(np.max(tip_forces) > threshold)
+    # np.max(tip_forces) > threshold on floats: a NaN makes the max NaN.
+    forces = tip_forces.tolist()
+    touching = (not any(f != f for f in forces)
+                and any(f > threshold for f in forces))
     if self.planner.phase == 'grasp':
       self._grasp_touched = self._grasp_touched or touching
       return not self._grasp_touched
