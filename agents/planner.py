@@ -7,7 +7,8 @@ safely.
 
 Every phase that waits (for a detection, a settle, a force) has a limit,
 past which the planner gives up with a safe landing and the reason
-(`WAIT_REASONS`); the phases' own looks again come first. The payload's
+(`WAIT_REASONS`); the phases' own looks again come first; near the time
+limit, it refuses while its landing still fits (`budget`). The payload's
 handling (trial lift and carry check, set down and retry, refusal) is in
 `handling.py`, its placement (marker, release, settle check) in
 `placement.py`, the parameters in `planner_parameters.py`.
@@ -24,6 +25,7 @@ import numpy as np
 
 from agents import avoidance as avoidance_lib
 from agents import beliefs as beliefs_lib
+from agents import budget
 from agents import floor_map as floor_map_lib
 from agents import grasp as grasp_lib
 from agents import handling
@@ -79,7 +81,7 @@ WAIT_REASONS = {'alignment': 'payload_not_localized',
 
 
 class MissionPlanner(handling.PayloadHandling, placement.Placement,
-                     search.PayloadSearch):
+                     search.PayloadSearch, budget.TimeBudget):
   """Decides the phase, the reference, and (through the grasp) theta_m.
 
   The flight phases are here; grasp, lift, release, settle and the refusal
@@ -203,6 +205,8 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement,
     if time_s > self._deadline_s:
       self._abort(time_s, WAIT_REASONS.get(self.phase,
                                            f'{self.phase}_timed_out'))
+    elif self._out_of_time(time_s):  # While its landing fits (`budget`).
+      self._refuse_for_time(time_s)
     getattr(self, f'_step_{self.phase}')(time_s, tip_forces_n)
     return self.grasp.command(time_s, tip_forces_n)
 
@@ -522,10 +526,6 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement,
     limit = getattr(self._p, f'{self.phase}_wait_limit_s',
                     self._p.phase_wait_limit_s)
     self._deadline_s = self._segment.end_time_s + limit
-
-  def _time_allows(self, time_s, needed_s):
-    """Whether `needed_s` more still fits in the brief's time limit."""
-    return time_s + needed_s <= self._brief.time_limit_s
 
   def _finished(self, time_s, settle_s=0.0):
     return time_s >= getattr(self._segment, 'end_time_s', np.inf) + settle_s

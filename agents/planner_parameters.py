@@ -202,6 +202,18 @@ class PlannerParameters:
   marker_placement_s: float = 7.0
   place_again_s: float = 18.0
   landing_s: float = 8.0
+  # The time budget (`budget`): a refusal's landing, estimated from its
+  # moves, must end this long before the limit; no landing takes longer
+  # than `max_landing_s`. The nominal rest of a mission low over the zone:
+  # the marker servo's look and move (3.6 s in realistic random missions
+  # traced), the settle look that sees the payload at rest (1.2 s there;
+  # one that has waited longer than `settle_seen_s` is not counted on),
+  # the exit's way to the task's exit distance (1.4 s there).
+  landing_margin_s: float = 0.5
+  max_landing_s: float = 20.0
+  placement_servo_s: float = 3.0
+  settle_seen_s: float = 1.5
+  exit_s: float = 1.4
   # The trial lift raises the payload this little (a drop from there is a
   # set-down, and the task counts a payload as lifted from 5 cm) and holds
   # `carry_check_s` while the tips and the thrust confirm the load.
