@@ -6,18 +6,18 @@ helpers), as `handling.PayloadHandling` is.
 The pilot is told the mission's time limit with the brief
 (`MissionBrief.time_limit_s`). A refusal is safe only if its landing ends
 before that limit: set a held payload down, open, rise clear, fly to the
-landing site, go down slowly (`handling._step_landing`), some 8-12 s. So,
+landing site, go down slowly (`handling._step_landing`), some 8-11 s. So,
 at every step, once the time left falls to what the landing from here
 would take (`landing_time_s`, from the same moves, plus a margin), the
-planner refuses there and then, unless the rest of the mission is expected
-to end in the exit within what is left (`finish_time_s`): the phases that
-can (the release and the settle look, low over the zone) go on; every
-other phase is more than a landing's time from the end.
+planner refuses there and then, whatever the phase is waiting for. Not
+in the exit (it flies away from the payload, which the task counts done
+within a metre), nor in the passage, a move through an opening that a
+landing must not turn back in: before it, the transport's refusal keeps
+the passage's time in hand as well.
 
-The rest of the mission is its nominal course (the moves as planned, the
-waits as long as they take when they succeed). A settle look that has
-already waited longer than a successful one takes is not counted on: its
-refusal, later, would no longer fit.
+Low over the zone a refusal is the release without the last checks: it
+sets the payload down there and lands beyond the zone, leaving the payload
+as the exit would.
 """
 
 import numpy as np
@@ -31,13 +31,11 @@ TIME_REASONS = {'takeoff': 'no_time_to_grasp', 'approach': 'no_time_to_grasp',
                 'descent': 'no_time_to_grasp', 'grasp': 'no_time_to_grasp',
                 'lift': 'no_time_to_deliver',
                 'transport': 'no_time_to_deliver',
-                'passage': 'no_time_to_deliver',
                 'release': 'no_time_to_release',
                 'settle': 'payload_not_at_rest_in_zone'}
 
-# Phases past which nothing is refused for time: the exit flies away from
-# the payload (the task counts it done within metres), the rest is over.
-_NOT_REFUSED = ('exit', 'done', 'landing', 'landed')
+# Phases not refused for time (see above); the rest of them are over.
+_NOT_REFUSED = ('passage', 'exit', 'done', 'landing', 'landed')
 
 
 class TimeBudget:
@@ -48,17 +46,23 @@ class TimeBudget:
     return time_s + needed_s <= self._brief.time_limit_s
 
   def _out_of_time(self, time_s):
-    """Whether to refuse now: the landing would soon no longer fit, and the
-    mission will not have ended by then."""
+    """Whether to refuse now: soon the landing would no longer fit."""
     if self.phase in _NOT_REFUSED:
       return False
+    p = self._p
     left_s = self._brief.time_limit_s - time_s
     # Far from the limit, no landing takes that long: nothing to estimate.
-    if left_s > self._p.max_landing_s:
+    if left_s > p.max_landing_s + p.passage_commit_s:
       return False
-    if left_s > self.landing_time_s(time_s) + self._p.landing_margin_s:
-      return False
-    return self.finish_time_s(time_s) > left_s
+    # From the transport on, the next chance to refuse is past the passage.
+    commit_s = p.passage_commit_s if self.phase == 'transport' else 0.0
+    return left_s <= (self.landing_time_s(time_s) + p.landing_margin_s
+                      + commit_s)
+
+  def refuse(self, time_s, reason):
+    """Gives up with a safe landing (`handling._abort`): for the relay
+    agent, when the next leg would not fit."""
+    self._abort(time_s, reason)
 
   def _refuse_for_time(self, time_s):
     reason = TIME_REASONS.get(self.phase, f'no_time_to_{self.phase}')
@@ -86,7 +90,16 @@ class TimeBudget:
         p.max_accel_m_s2, minimum_s=1.5)
     standing_m = self._calibration.standing_height_m
     return total_s + self._vertical_s(
-        max(0.0, p.alignment_height_m - standing_m), slow=True)
+        max(height_m, p.alignment_height_m) - standing_m, slow=True)
+
+  def time_for_a_leg(self, time_s, before_s):
+    """Whether another payload's leg, begun `before_s` from now (a flight
+    back), fits with a landing after it: its search up to the first grasp's
+    time check (`leg_search_s`), and what that check asks from there."""
+    p = self._p
+    return self._time_allows(time_s, before_s + p.leg_search_s
+                             + p.align_and_descend_s + p.grasp_to_exit_s
+                             + p.landing_s)
 
   def _vertical_s(self, distance_m, slow=False):
     """The duration of the planner's vertical move (`_vertical`)."""
@@ -105,35 +118,3 @@ class TimeBudget:
       return x + self._p.landing_offset_m, y
     x, y = self._brief.pickup_xy_m
     return x - self._p.landing_offset_m, y
-
-  def finish_time_s(self, time_s):
-    """How long the rest of the mission will take, to the exit (s; inf:
-    more than any landing, or not to be counted on)."""
-    p = self._p
-    if self.phase not in ('release', 'settle') or not self._last_leg():
-      return np.inf
-    moving_s = max(0.0, self._segment.end_time_s - time_s)
-    look_s = p.settle_seen_s + p.exit_s
-    if self.phase == 'settle':
-      if self._look_started_s is None:
-        return moving_s + look_s
-      waited_s = time_s - self._look_started_s
-      return np.inf if waited_s > p.settle_seen_s else (
-          p.settle_seen_s - waited_s + p.exit_s)
-    if self._looking_for_marker or self._placing_again:
-      return np.inf
-    up_s = self._vertical_s(p.alignment_height_m - self._grasp_height_m())
-    after_open_s = p.release_open_s + up_s + look_s
-    if self._stage == 2:
-      return moving_s + after_open_s
-    servo_s = p.placement_servo_s if self._brief.drop_error_m > 0 else 0.0
-    low_s = p.placement_settle_s + servo_s + after_open_s
-    if self._stage == 1:
-      return moving_s + low_s
-    return moving_s + 0.3 + self._vertical_s(
-        p.flight_height_m - self._grasp_height_m()) + low_s
-
-  def _last_leg(self):
-    """Whether the mission ends with this payload's exit (a relay's leg
-    with more payloads after it says no)."""
-    return True

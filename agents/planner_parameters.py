@@ -204,16 +204,15 @@ class PlannerParameters:
   landing_s: float = 8.0
   # The time budget (`budget`): a refusal's landing, estimated from its
   # moves, must end this long before the limit; no landing takes longer
-  # than `max_landing_s`. The nominal rest of a mission low over the zone:
-  # the marker servo's look and move (3.6 s in realistic random missions
-  # traced), the settle look that sees the payload at rest (1.2 s there;
-  # one that has waited longer than `settle_seen_s` is not counted on),
-  # the exit's way to the task's exit distance (1.4 s there).
+  # than `max_landing_s`. A transport's refusal keeps in hand the time of
+  # the passage after it, which is not refused (some 7 s from the
+  # viewpoint to beyond the paper's barrier, as flown).
   landing_margin_s: float = 0.5
   max_landing_s: float = 20.0
-  placement_servo_s: float = 3.0
-  settle_seen_s: float = 1.5
-  exit_s: float = 1.4
+  passage_commit_s: float = 8.0
+  # A relay leg's take-off, approach and scouting, to its first look from
+  # above (some 11 s under ideal, as flown).
+  leg_search_s: float = 10.0
   # The trial lift raises the payload this little (a drop from there is a
   # set-down, and the task counts a payload as lifted from 5 cm) and holds
   # `carry_check_s` while the tips and the thrust confirm the load.

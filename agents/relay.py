@@ -239,10 +239,6 @@ class RelayLeg(planner_lib.MissionPlanner):
           width_m=float(self.passage.width_m),
           width_sigma_m=float(self.passage.width_sigma_m)))
 
-  def _last_leg(self):
-    """The mission ends with this leg's exit only if it is the last."""
-    return self._last
-
   def _passage_feasible(self, passage):
     """An opening a leg before flew through is judged by the width it was
     flown with: measured from its viewpoint, proven by the flight. A look
@@ -376,6 +372,10 @@ class ReturnFlight:
   def payload_search_xy_m(self):
     return None
 
+  def duration_s(self, time_s):
+    """How long from `time_s` until it has arrived and settled (s)."""
+    return self._segments[-1].end_time_s + self._p.return_settle_s - time_s
+
   def finished(self, time_s):
     """Whether it has arrived and settled at `goal`."""
     return time_s >= self._segments[-1].end_time_s + self._p.return_settle_s
@@ -487,7 +487,13 @@ class RelayAgent(ScriptedAgent):
       self._start_leg(time_s, planner.goal, self._briefs[self._order[0]])
     elif isinstance(planner, RelayLeg) and planner.phase == 'done' and len(
         self._legs) < len(self._briefs):
-      self.planner = ReturnFlight(planner, time_s, self._relay)
+      flight = ReturnFlight(planner, time_s, self._relay)
+      # The next leg only if it and a landing fit (`budget`); else the
+      # vehicle lands beyond the zone.
+      if planner.time_for_a_leg(time_s, flight.duration_s(time_s)):
+        self.planner = flight
+      else:
+        planner.refuse(time_s, 'no_time_for_next_payload')
     elif isinstance(planner, ReturnFlight) and planner.finished(time_s):
       self._start_leg(time_s, planner.goal, self._next_brief())
     return action
