@@ -9,15 +9,20 @@ before that limit: set a held payload down, open, rise clear, fly to the
 landing site, go down slowly (`handling._step_landing`), some 8-11 s. So,
 at every step, once the time left falls to what the landing from here
 would take (`landing_time_s`, from the same moves, plus a margin), the
-planner refuses there and then, whatever the phase is waiting for. Not
-in the exit (it flies away from the payload, which the task counts done
-within a metre), nor in the passage, a move through an opening that a
-landing must not turn back in: before it, the transport's refusal keeps
-the passage's time in hand as well.
+planner refuses there and then, whatever the phase is waiting for, unless
+the rest of the mission is expected to end in the exit before the limit
+(`finish_time_s`: the moves as planned, the waits as long as they take
+when they succeed; only the transport, the release and the settle are
+that near the end; a settle look that has waited longer than one that
+sees the payload at rest is not counted on). Not refused for time: the
+exit (it flies away from the payload, which the task counts done within a
+metre), and the passage, a move through an opening that a landing must
+not turn back in; before it, the transport keeps the passage's time in
+hand as well.
 
-Low over the zone a refusal is the release without the last checks: it
-sets the payload down there and lands beyond the zone, leaving the payload
-as the exit would.
+Low over the zone (or in the settle look), a refusal is the release
+without the last checks: it sets the payload down there (or has) and
+lands beyond the zone, leaving the payload as the exit would.
 """
 
 import numpy as np
@@ -46,18 +51,64 @@ class TimeBudget:
     return time_s + needed_s <= self._brief.time_limit_s
 
   def _out_of_time(self, time_s):
-    """Whether to refuse now: soon the landing would no longer fit."""
+    """Whether to refuse now: soon the landing would no longer fit, and
+    the mission will not have ended by then."""
     if self.phase in _NOT_REFUSED:
       return False
     p = self._p
     left_s = self._brief.time_limit_s - time_s
     # Far from the limit, no landing takes that long: nothing to estimate.
-    if left_s > p.max_landing_s + p.passage_commit_s:
+    if left_s > p.max_landing_s + p.release_to_exit_s:
       return False
     # From the transport on, the next chance to refuse is past the passage.
-    commit_s = p.passage_commit_s if self.phase == 'transport' else 0.0
-    return left_s <= (self.landing_time_s(time_s) + p.landing_margin_s
-                      + commit_s)
+    passage_s = self._passage_s() if self.phase == 'transport' else 0.0
+    if left_s > (self.landing_time_s(time_s) + p.landing_margin_s
+                 + passage_s):
+      return False
+    return self.finish_time_s(time_s, passage_s) > left_s
+
+  def _passage_s(self):
+    """The carry from the transport's viewpoint beyond the barrier (s)."""
+    here = self._end_state().position
+    beyond_x_m = self.route.leg_end_x_m(self._brief.drop_xy_m[0])
+    return trajectory.duration_for(
+        abs(beyond_x_m - here[0]), self._p.carry_speed_m_s,
+        self._p.carry_accel_m_s2, minimum_s=1.5)
+
+  def finish_time_s(self, time_s, passage_s=0.0):
+    """How long the rest of the mission will take, nominally, to the exit
+    (s; inf: longer than any landing, or not to be counted on)."""
+    p = self._p
+    if not self._last_leg() or self._placing_again or (
+        self.phase not in ('transport', 'release', 'settle')):
+      return np.inf
+    moving_s = max(0.0, self._segment.end_time_s - time_s)
+    if self.phase == 'settle':
+      # A look that has waited longer than one that sees the payload at
+      # rest is not counted on.
+      waited_s = 0.0 if self._look_started_s is None else (
+          time_s - self._look_started_s)
+      if waited_s > p.settle_seen_s:
+        return np.inf
+      return moving_s + p.settle_seen_s - waited_s + p.exit_s
+    if self.phase == 'transport' or self._looking_for_marker:
+      marker_s = p.marker_placement_s if self._brief.drop_error_m > 0 else 0.0
+      return moving_s + passage_s + p.release_to_exit_s + marker_s
+    up_s = self._vertical_s(p.alignment_height_m - self._grasp_height_m())
+    rest_s = p.release_open_s + up_s + p.settle_seen_s + p.exit_s
+    if self._stage >= 2:
+      return moving_s + rest_s
+    servo_s = p.placement_servo_s if self._brief.drop_error_m > 0 else 0.0
+    rest_s += p.placement_settle_s + servo_s
+    if self._stage == 1:
+      return moving_s + rest_s
+    return moving_s + 0.3 + self._vertical_s(
+        p.flight_height_m - self._grasp_height_m()) + rest_s
+
+  def _last_leg(self):
+    """Whether the mission ends with this payload's exit (a relay's leg
+    with more payloads after it says no)."""
+    return True
 
   def refuse(self, time_s, reason):
     """Gives up with a safe landing (`handling._abort`): for the relay
@@ -88,9 +139,11 @@ class TimeBudget:
     total_s += trajectory.duration_for(
         float(np.hypot(*(site - here.position[:2]))), p.max_speed_m_s,
         p.max_accel_m_s2, minimum_s=1.5)
-    standing_m = self._calibration.standing_height_m
+    # Down onto the open members (the floor map may ask them part way in,
+    # a little less far down).
+    down_m = self._calibration.standing_height_m - p.landed_height_margin_m
     return total_s + self._vertical_s(
-        max(height_m, p.alignment_height_m) - standing_m, slow=True)
+        max(height_m, p.alignment_height_m) - down_m, slow=True)
 
   def time_for_a_leg(self, time_s, before_s):
     """Whether another payload's leg, begun `before_s` from now (a flight

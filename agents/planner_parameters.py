@@ -204,12 +204,18 @@ class PlannerParameters:
   landing_s: float = 8.0
   # The time budget (`budget`): a refusal's landing, estimated from its
   # moves, must end this long before the limit; no landing takes longer
-  # than `max_landing_s`. A transport's refusal keeps in hand the time of
-  # the passage after it, which is not refused (some 7 s from the
-  # viewpoint to beyond the paper's barrier, as flown).
+  # than `max_landing_s`. The nominal rest of a mission near its end, as
+  # flown: from beyond the passage to the exit 9 s (`marker_placement_s`
+  # more for the marker); low over the zone, the marker servo's look and
+  # move 3.6 s (realistic random missions traced), the settle look that
+  # sees the payload at rest 1.2 s, the exit's way to the task's exit
+  # distance 1.4 s.
   landing_margin_s: float = 0.5
   max_landing_s: float = 20.0
-  passage_commit_s: float = 8.0
+  release_to_exit_s: float = 9.0
+  placement_servo_s: float = 3.0
+  settle_seen_s: float = 1.5
+  exit_s: float = 1.4
   # A relay leg's take-off, approach and scouting, to its first look from
   # above (some 11 s under ideal, as flown).
   leg_search_s: float = 10.0

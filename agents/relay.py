@@ -239,6 +239,10 @@ class RelayLeg(planner_lib.MissionPlanner):
           width_m=float(self.passage.width_m),
           width_sigma_m=float(self.passage.width_sigma_m)))
 
+  def _last_leg(self):
+    """The mission ends with this leg's exit only if it is the last."""
+    return self._last
+
   def _passage_feasible(self, passage):
     """An opening a leg before flew through is judged by the width it was
     flown with: measured from its viewpoint, proven by the flight. A look
