@@ -12,17 +12,17 @@ would take (`landing_time_s`, from the same moves, plus a margin), the
 planner refuses there and then, whatever the phase is waiting for, unless
 the rest of the mission is expected to end in the exit before the limit
 (`finish_time_s`: the moves as planned, the waits as long as they take
-when they succeed; only the transport, the release and the settle are
-that near the end; a settle look that has waited longer than one that
-sees the payload at rest is not counted on). Not refused for time: the
-exit (it flies away from the payload, which the task counts done within a
-metre), and the passage, a move through an opening that a landing must
-not turn back in; before it, the transport keeps the passage's time in
-hand as well.
+when they succeed; only the transport and the release are that near the
+end).
 
-Low over the zone (or in the settle look), a refusal is the release
-without the last checks: it sets the payload down there (or has) and
-lands beyond the zone, leaving the payload as the exit would.
+Not refused for time: the exit, and the passage, a move through an
+opening that a landing must not turn back in (before it, the transport
+keeps the passage's time in hand as well). Low over the zone, or in the
+settle look, a refusal is the release without its last checks: it sets
+the payload down there (or it lies there already) and flies off beyond
+the zone to land, away from the payload as the exit would. The settle
+look is never waited on past that point: if it then failed, its refusal
+would have no time left to land.
 """
 
 import numpy as np
@@ -37,7 +37,7 @@ TIME_REASONS = {'takeoff': 'no_time_to_grasp', 'approach': 'no_time_to_grasp',
                 'lift': 'no_time_to_deliver',
                 'transport': 'no_time_to_deliver',
                 'release': 'no_time_to_release',
-                'settle': 'payload_not_at_rest_in_zone'}
+                'settle': 'no_time_to_confirm_at_rest'}
 
 # Phases not refused for time (see above); the rest of them are over.
 _NOT_REFUSED = ('passage', 'exit', 'done', 'landing', 'landed')
@@ -80,17 +80,9 @@ class TimeBudget:
     (s; inf: longer than any landing, or not to be counted on)."""
     p = self._p
     if not self._last_leg() or self._placing_again or (
-        self.phase not in ('transport', 'release', 'settle')):
+        self.phase not in ('transport', 'release')):
       return np.inf
     moving_s = max(0.0, self._segment.end_time_s - time_s)
-    if self.phase == 'settle':
-      # A look that has waited longer than one that sees the payload at
-      # rest is not counted on.
-      waited_s = 0.0 if self._look_started_s is None else (
-          time_s - self._look_started_s)
-      if waited_s > p.settle_seen_s:
-        return np.inf
-      return moving_s + p.settle_seen_s - waited_s + p.exit_s
     if self.phase == 'transport' or self._looking_for_marker:
       marker_s = p.marker_placement_s if self._brief.drop_error_m > 0 else 0.0
       return moving_s + passage_s + p.release_to_exit_s + marker_s

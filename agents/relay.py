@@ -382,7 +382,7 @@ class ReturnFlight:
 
   def finished(self, time_s):
     """Whether it has arrived and settled at `goal`."""
-    return time_s >= self._segments[-1].end_time_s + self._p.return_settle_s
+    return self.duration_s(time_s) <= 0.0
 
   def reference(self, time_s):
     segment = next((s for s in self._segments if time_s <= s.end_time_s),

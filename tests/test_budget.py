@@ -25,16 +25,26 @@ def calibration():
   return MorphingQuadcopter().calibration()
 
 
-def test_a_mission_that_ends_before_the_limit_is_not_refused(calibration):
-  # The limit falls less than a landing's time after the exit: the
-  # release and the settle look, expected to end in time, go on.
+@pytest.mark.parametrize('limit_s', [45.8, 46.6])
+def test_near_the_limit_the_settle_look_gives_way_to_the_landing(
+    calibration, limit_s):
+  # The payload is set down in the zone; the look that would confirm it at
+  # rest would leave no time to land if it failed: refused, landed in time.
   planner, phases, _, _ = _fly(
       calibration, _payload(), PASSAGE,
-      brief=dataclasses.replace(BRIEF, time_limit_s=42.6))
+      brief=dataclasses.replace(BRIEF, time_limit_s=limit_s))
+  assert phases[-3:] == ['settle', 'landing', 'landed']
+  assert planner.abort_reason == 'no_time_to_confirm_at_rest'
+  assert planner.placements == 1
+  assert planner.entered_s['landed'] < limit_s
+
+
+def test_far_from_the_limit_the_same_mission_exits(calibration):
+  planner, phases, _, _ = _fly(
+      calibration, _payload(), PASSAGE,
+      brief=dataclasses.replace(BRIEF, time_limit_s=47.4))
   assert phases[-2:] == ['exit', 'done']
   assert planner.abort_reason is None
-  exit_s = planner.entered_s['exit']
-  assert 42.6 - exit_s < planner.landing_time_s(exit_s)
 
 
 @pytest.mark.parametrize('limit_s', [48.0, 49.0])
@@ -47,7 +57,7 @@ def test_a_look_that_waits_on_is_refused_while_the_landing_fits(
       calibration, _payload(), PASSAGE, seen_in=NOT_IN_SETTLE,
       brief=dataclasses.replace(BRIEF, time_limit_s=limit_s))
   assert phases[-3:] == ['settle', 'landing', 'landed']
-  assert planner.abort_reason == 'payload_not_at_rest_in_zone'
+  assert planner.abort_reason == 'no_time_to_confirm_at_rest'
   look_limit_s = (planner.entered_s['settle'] + 1.5
                   + planner.parameters.settle_look_s)
   assert planner.abort_time_s < look_limit_s
