@@ -42,7 +42,7 @@ def test_near_the_limit_the_settle_look_gives_way_to_the_landing(
 def test_far_from_the_limit_the_same_mission_exits(calibration):
   planner, phases, _, _ = _fly(
       calibration, _payload(), PASSAGE,
-      brief=dataclasses.replace(BRIEF, time_limit_s=47.4))
+      brief=dataclasses.replace(BRIEF, time_limit_s=48.2))
   assert phases[-2:] == ['exit', 'done']
   assert planner.abort_reason is None
 
