@@ -139,12 +139,12 @@ class TimeBudget:
 
   def time_for_a_leg(self, time_s, before_s):
     """Whether another payload's leg, begun `before_s` from now (a flight
-    back), fits with a landing after it: its search up to the first grasp's
-    time check (`leg_search_s`), and what that check asks from there."""
+    back), fits: its search up to the first grasp's time check
+    (`leg_search_s`), and what that check asks from there. A landing need
+    not be added: within the leg, the refusal comes while it fits."""
     p = self._p
     return self._time_allows(time_s, before_s + p.leg_search_s
-                             + p.align_and_descend_s + p.grasp_to_exit_s
-                             + p.landing_s)
+                             + p.align_and_descend_s + p.grasp_to_exit_s)
 
   def _vertical_s(self, distance_m, slow=False):
     """The duration of the planner's vertical move (`_vertical`)."""

@@ -205,8 +205,7 @@ class Placement:
       self._enter('exit', time_s, self._exit_move(time_s))
     elif (self.placements >= self._p.max_placements
           or offset_m > self._p.max_replace_distance_m
-          or not self._time_allows(time_s, self._p.place_again_s
-                                   + self._p.landing_s)):
+          or not self._time_allows(time_s, self._p.place_again_s)):
       self._abort(time_s, 'payload_outside_zone')
     else:  # It rolled out: pick it up and place it again.
       self._placing_again = True

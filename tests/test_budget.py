@@ -97,12 +97,11 @@ def test_the_landing_time_is_the_landing_flown(calibration):
   assert estimates[0] == pytest.approx(flown_s, abs=0.1)
 
 
-def test_a_leg_needs_its_search_grasp_flight_and_a_landing(calibration):
+def test_a_leg_needs_its_search_grasp_and_flight(calibration):
   planner = planner_lib.MissionPlanner(calibration)
   planner.start(0.0, (0.0, 0.0, 0.565),
                 dataclasses.replace(BRIEF, time_limit_s=120.0))
   p = planner.parameters
-  needed_s = (p.leg_search_s + p.align_and_descend_s + p.grasp_to_exit_s
-              + p.landing_s)
+  needed_s = p.leg_search_s + p.align_and_descend_s + p.grasp_to_exit_s
   assert planner.time_for_a_leg(60.0, 120.0 - 60.0 - needed_s)
   assert not planner.time_for_a_leg(60.0, 120.0 - 60.0 - needed_s + 0.1)
