@@ -115,8 +115,7 @@ class TimeBudget:
 
   def landing_time_s(self, time_s):
     """How long a refusal begun now would take to land (s): the moves of
-    `handling._step_landing`, from the reference now, to the nominal site
-    (the floor map may move it; the margin covers a short way more)."""
+    `handling._step_landing`, from the reference now, to its site."""
     p = self._p
     here = self._segment.sample(time_s)
     height_m = float(here.position[2])
@@ -127,7 +126,7 @@ class TimeBudget:
           p.release_open_s)
       height_m = down_m
     total_s += self._vertical_s(max(0.0, p.alignment_height_m - height_m))
-    site = np.asarray(self._nominal_landing_xy_m(), float)
+    site = self._landing_xy_m(time_s)
     total_s += trajectory.duration_for(
         float(np.hypot(*(site - here.position[:2]))), p.max_speed_m_s,
         p.max_accel_m_s2, minimum_s=1.5)
@@ -154,12 +153,13 @@ class TimeBudget:
                                    scale * self._p.max_vertical_accel_m_s2,
                                    minimum_s=1.5)
 
-  def _nominal_landing_xy_m(self):
-    """Where the refusal lands before the floor map has its say
-    (`handling._landing_site`)."""
-    if self._through:
-      x, y = (self._brief.drop_xy_m if self.drop_target_xy_m is None
-              else self.drop_target_xy_m)
-      return x + self._p.landing_offset_m, y
-    x, y = self._brief.pickup_xy_m
-    return x - self._p.landing_offset_m, y
+  def _landing_xy_m(self, time_s):
+    """Where a refusal now would land (`handling._landing_site`: moved by
+    what the floor map holds), worked out again every
+    `landing_site_every_s` at most, and when the passage is behind."""
+    cached = self._landing_estimate
+    if cached is None or cached[1] != self._through or (
+        time_s - cached[0] >= self._p.landing_site_every_s):
+      site, _ = self._landing_site()
+      self._landing_estimate = (time_s, self._through, site[:2])
+    return self._landing_estimate[2]

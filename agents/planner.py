@@ -107,6 +107,7 @@ class MissionPlanner(handling.PayloadHandling, placement.Placement,
     # What stands on the floor, for a landing clear of it (`handling`).
     self.floor_map = floor_map_lib.FloorMap()
     self._landing_theta_rad = 0.0  # The members' command to land with.
+    self._landing_estimate = None  # (time, through, site) (`budget`).
     self._look_started_s = None  # When the current wait for frames began.
     self._surveys = 0
     self._payload_looks = 0
