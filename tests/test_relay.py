@@ -11,6 +11,7 @@ import agents
 import morph_tasks
 from agents import placement
 from agents.perception_passage import PassageEstimate
+from agents.perception_payload import PayloadEstimate
 from agents import planner as planner_lib
 from agents import relay
 from agents import trajectory
@@ -399,3 +400,22 @@ def test_an_opening_flown_before_is_judged_by_the_width_it_was_flown_with():
                 dataclasses.replace(flown, centre_y_m=-0.5)):
     assert relay.opening_flown_at([other], seen) is None
     assert not _leg_after([other])._passage_feasible(seen)
+
+
+@pytest.mark.parametrize('last', [True, False])
+def test_only_the_last_leg_counts_on_its_release_to_end_the_mission(last):
+  # Near the time limit, a release that ends the mission may go on; one
+  # with payloads still to fetch is refused while the landing fits.
+  calibration = quadcopter.MorphingQuadcopter().calibration()
+  parameters = planner_lib.PlannerParameters()
+  leg = relay.RelayLeg(calibration, parameters, relay.ZoneSlots(2, 0.6), 1,
+                       last=last)
+  leg.start(0.0, np.array([0.0, 0.0, 0.3]), planner_lib.MissionBrief(
+      pickup_xy_m=(2.0, 0.6), drop_xy_m=(5.0, 0.0), time_limit_s=120.0))
+  leg.payload = PayloadEstimate(
+      position_xy_m=np.array([2.0, 0.6]), width_m=0.2, length_m=0.2,
+      height_m=0.2, shape='box', yaw_rad=0.0, pixel_area=300.0)
+  leg.phase = 'release'
+  over_zone = np.array([5.0, 0.3, parameters.flight_height_m])
+  leg._segment = trajectory.Hold(trajectory.rest(over_zone), 100.0)
+  assert np.isfinite(leg.finish_time_s(100.0)) == last
