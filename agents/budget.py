@@ -91,11 +91,22 @@ class TimeBudget:
     if self._stage >= 2:
       return moving_s + rest_s
     servo_s = p.placement_servo_s if self._brief.drop_error_m > 0 else 0.0
-    rest_s += p.placement_settle_s + servo_s
     if self._stage == 1:
-      return moving_s + rest_s
+      return moving_s + rest_s + p.placement_settle_s + self._servo_left_s(
+          time_s, servo_s)
+    rest_s += p.placement_settle_s + servo_s
     return moving_s + 0.3 + self._vertical_s(
         p.flight_height_m - self._grasp_height_m()) + rest_s
+
+  def _servo_left_s(self, time_s, servo_s):
+    """What is left of the marker servo (`_servo_over_marker`), nominally
+    `servo_s` in all: its look, a move and a settle."""
+    p = self._p
+    if servo_s == 0.0 or self._placement_moves >= p.max_placement_moves:
+      return 0.0  # None, or moved: the move and the settle are left.
+    if self._servo_look_s is None:
+      return servo_s
+    return servo_s - min(time_s - self._servo_look_s, p.placement_max_wait_s)
 
   def _last_leg(self):
     """Whether the mission ends with this payload's exit (a relay's leg

@@ -204,17 +204,17 @@ class PlannerParameters:
   landing_s: float = 8.0
   # The time budget (`budget`): a refusal's landing, estimated from its
   # moves to its site (worked out again this often), must end this long
-  # before the limit; no landing takes longer than `max_landing_s`. The nominal rest of a mission near its end, as
-  # flown: from beyond the passage to the exit 9 s (`marker_placement_s`
-  # more for the marker); low over the zone, the marker servo's look and
-  # move 3.6 s (realistic random missions traced), the settle look that
-  # sees the payload at rest 1.2 s, the exit's way to the task's exit
-  # distance 1.4 s.
+  # before the limit; no landing takes longer than `max_landing_s`. The
+  # nominal rest of a mission near its end, as flown: from beyond the
+  # passage to the exit 9 s (`marker_placement_s` more for the marker); low
+  # over the zone, the marker servo's look, move and settle 3.6-3.9 s
+  # (realistic random missions traced), the settle look that sees the
+  # payload at rest 1.2 s, the exit's way to the task's exit distance 1.4 s.
   landing_site_every_s: float = 1.0
   landing_margin_s: float = 1.0
   max_landing_s: float = 20.0
   release_to_exit_s: float = 9.0
-  placement_servo_s: float = 3.0
+  placement_servo_s: float = 4.0
   settle_seen_s: float = 1.5
   exit_s: float = 1.4
   # A relay leg's take-off, approach and scouting, to its first look from
