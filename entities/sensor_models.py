@@ -374,7 +374,13 @@ class CameraImage(SensorModel):
     # In place where it can be: a frame is 37 000 numbers.
     if self._table_index is None or self._table_index.shape != value.shape:
       self._table_index = np.empty(value.shape, np.intp)
-    index = np.add(value, self._channel_offsets, out=self._table_index)
+      # Each pixel's channel offset, written out for the whole frame: added
+      # to the frame in one pass, where the three offsets broadcast along
+      # the last axis make numpy loop over three numbers at a time (four
+      # times slower). The same sums.
+      self._pixel_offsets = np.ascontiguousarray(
+          np.broadcast_to(self._channel_offsets, value.shape))
+    index = np.add(value, self._pixel_offsets, out=self._table_index)
     signal = np.take(self._signal_table, index)
     noise = np.take(self._sigma_table, index)
     noise *= self._noise.standard_normal(signal.shape)

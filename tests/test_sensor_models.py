@@ -28,10 +28,13 @@ def test_colour_frames_are_the_formulas(seed):
   value = np.random.RandomState(10 + seed).randint(
       0, 256, size=(96, 128, 3)).astype(np.uint8)
   value[:2].reshape(-1, 3)[:256] = np.arange(256, dtype=np.uint8)[:, None]
-  for _ in range(3):  # Successive frames draw new noise.
-    normals = models[1]._noise.standard_normal(value.shape)  # pylint: disable=protected-access
-    expected = _formula(value, models[1].gains, sigma_levels, normals)
-    np.testing.assert_array_equal(models[0](value), expected)
+  # Successive frames draw new noise; a frame of another size after them.
+  small = np.random.RandomState(20 + seed).randint(
+      0, 256, size=(48, 80, 3)).astype(np.uint8)
+  for frame in (value, value, value, small, value):
+    normals = models[1]._noise.standard_normal(frame.shape)  # pylint: disable=protected-access
+    expected = _formula(frame, models[1].gains, sigma_levels, normals)
+    np.testing.assert_array_equal(models[0](frame), expected)
 
 
 def test_blocks_give_the_draws_in_order_and_draw_only_when_due():
