@@ -18,6 +18,7 @@ import functools
 import itertools
 import math
 import statistics
+import sys
 
 import numpy as np
 
@@ -308,6 +309,9 @@ def camera_noise_variance(signal_levels, sigma_levels):
   return sigma_levels ** 2 * 0.5 * (1.0 + signal_levels / MID_GREY_LEVEL)
 
 
+_LITTLE_ENDIAN = sys.byteorder == 'little'
+
+
 @functools.lru_cache(maxsize=1)
 def _normal_quantiles():
   """2^16 equiprobable quantiles of the standard normal, unit variance."""
@@ -332,8 +336,27 @@ class ImageNoise:
 
   def standard_normal(self, shape):
     # `take` gives what indexing gives, in a third of the time.
-    return np.take(self._quantiles, self._generator.integers(
-        0, 2 ** 16 - 1, size=shape, endpoint=True, dtype=np.uint16))
+    return np.take(self._quantiles, self._uniform_uint16(shape))
+
+  def _uniform_uint16(self, shape):
+    """`integers(0, 2^16 - 1, endpoint=True, dtype=uint16)` of the
+    generator, in a third of the time where it can be.
+
+    numpy draws the whole 16-bit range as the halves of 32-bit draws, low
+    first, and PCG64 gives its 32-bit draws as the halves of its 64-bit
+    outputs, low first: a count that is a multiple of four, drawn with no
+    32-bit half pending, is the generator's next raw outputs read as 16-bit
+    integers on a little-endian machine, and leaves the generator where
+    `integers` leaves it. Otherwise `integers` itself.
+    """
+    count = math.prod(shape)
+    bit_generator = self._generator.bit_generator
+    if (count % 4 == 0 and _LITTLE_ENDIAN
+        and not bit_generator.state['has_uint32']):
+      return bit_generator.random_raw(count // 4).view(np.uint16).reshape(
+          shape)
+    return self._generator.integers(0, 2 ** 16 - 1, size=shape,
+                                    endpoint=True, dtype=np.uint16)
 
 
 class CameraImage(SensorModel):

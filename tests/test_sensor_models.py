@@ -37,6 +37,24 @@ def test_colour_frames_are_the_formulas(seed):
     np.testing.assert_array_equal(models[0](frame), expected)
 
 
+def test_image_noise_is_the_quantiles_at_the_generators_integers():
+  # Frame-sized draws (read from the raw outputs) and small ones of every
+  # count modulo four (drawn by `integers`, and leaving a 32-bit half
+  # pending), in a random order: the same integers as `integers` on a
+  # twin generator, and the generators in step after them.
+  seed = np.random.RandomState(3)
+  noise = sensor_models.ImageNoise(np.random.RandomState(8))
+  twin = np.random.default_rng(
+      np.random.RandomState(8).randint(2 ** 32, size=4))
+  quantiles = sensor_models._normal_quantiles()  # pylint: disable=protected-access
+  shapes = [(96, 128, 3), (96, 128, 1), (1,), (2,), (3,), (4,), (5, 2)]
+  for shape in [shapes[i] for i in seed.randint(len(shapes), size=200)]:
+    expected = quantiles[twin.integers(0, 2 ** 16 - 1, size=shape,
+                                       endpoint=True, dtype=np.uint16)]
+    assert noise.standard_normal(shape).tobytes() == expected.tobytes()
+  assert noise._generator.integers(2 ** 62) == twin.integers(2 ** 62)  # pylint: disable=protected-access
+
+
 def test_blocks_give_the_draws_in_order_and_draw_only_when_due():
   draws = []
 
