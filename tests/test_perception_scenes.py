@@ -37,10 +37,21 @@ def _noisy_view(env, camera, position, quaternion, rng, closed=False):
                        image_noise=helpers.IMAGE_NOISE_LEVELS)
 
 
+def _objects_seen_down(env, position, quaternion, rng):
+  """The down camera's noisy frame from there, and the objects found in it."""
+  camera = env.task.calibration.down_camera
+  image, depth = _noisy_view(env, 'down', position, quaternion, rng)
+  floor = perception.see_floor(depth, camera, position, quaternion,
+                               helpers.DEPTH_NOISE_M_PER_M2)
+  objects, _ = perception_payload.detect_objects(
+      image, floor, camera, helpers.IMAGE_NOISE_LEVELS)
+  return image, depth, objects
+
+
 @pytest.mark.parametrize('seed', SEEDS)
 def test_payload_among_distractors(seed):
   env = _scene(seed)
-  world, camera = env.task.world, env.task.calibration.down_camera
+  world = env.task.world
   rng = np.random.default_rng(seed)
   truth_xy = helpers._payload_xy(env)
   objects_seen = 0
@@ -48,11 +59,8 @@ def test_payload_among_distractors(seed):
     position = (*(truth_xy + rng.uniform(-0.2, 0.2, 2)),
                 rng.uniform(1.1, 1.5))
     quaternion = helpers._quaternion(*rng.uniform(-0.05, 0.05, 3))
-    image, depth = _noisy_view(env, 'down', position, quaternion, rng)
-    floor = perception.see_floor(depth, camera, position, quaternion,
-                                 helpers.DEPTH_NOISE_M_PER_M2)
-    objects, _ = perception_payload.detect_objects(
-        image, floor, camera, helpers.IMAGE_NOISE_LEVELS)
+    image, depth, objects = _objects_seen_down(env, position, quaternion,
+                                               rng)
     objects_seen = max(objects_seen, len(objects))
     estimate = helpers._detect_payload(env, (image, depth), position,
                                        quaternion, noisy=True)
@@ -103,7 +111,6 @@ def test_flat_distractors_are_not_payload_shaped():
   flat_seen = 0
   for seed in range(24):
     env = _scene(seed)
-    camera = env.task.calibration.down_camera
     box = env.physics.bind(env.task.arena.scenery.distractors[0]).xpos
     if box[2] < -1.0:
       continue
@@ -111,11 +118,7 @@ def test_flat_distractors_are_not_payload_shaped():
     for height_m in (1.2, 1.5, 2.0):
       position = (*(box[:2] + rng.uniform(-0.2, 0.2, 2)), height_m)
       quaternion = helpers._quaternion(*rng.uniform(-0.05, 0.05, 3))
-      image, depth = _noisy_view(env, 'down', position, quaternion, rng)
-      floor = perception.see_floor(depth, camera, position, quaternion,
-                                   helpers.DEPTH_NOISE_M_PER_M2)
-      objects, _ = perception_payload.detect_objects(
-          image, floor, camera, helpers.IMAGE_NOISE_LEVELS)
+      _, _, objects = _objects_seen_down(env, position, quaternion, rng)
       near = [o for o in objects
               if np.linalg.norm(o.position_xy_m - box[:2]) < 0.1]
       truth_xy = helpers._payload_xy(env)
