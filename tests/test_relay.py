@@ -267,14 +267,21 @@ def test_a_cylinder_is_turned_with_its_axis_along_the_wind(
   assert abs(yaw - np.radians(yaw_now_deg)) <= np.pi / 2
 
 
-@pytest.mark.parametrize('last', [True, False])
-def test_only_the_last_leg_exits_beyond_the_zone(last):
+def _second_of_two_legs(last, **brief):
+  """The leg of the second of two payloads (`last` or not), started at the
+  origin for a pickup at (2.0, 0.6) and a zone at (5.0, 0.0)."""
   calibration = quadcopter.MorphingQuadcopter().calibration()
   parameters = planner_lib.PlannerParameters()
   leg = relay.RelayLeg(calibration, parameters, relay.ZoneSlots(2, 0.6), 1,
                        last=last)
   leg.start(0.0, np.array([0.0, 0.0, 0.3]), planner_lib.MissionBrief(
-      pickup_xy_m=(2.0, 0.6), drop_xy_m=(5.0, 0.0)))
+      pickup_xy_m=(2.0, 0.6), drop_xy_m=(5.0, 0.0), **brief))
+  return leg, parameters
+
+
+@pytest.mark.parametrize('last', [True, False])
+def test_only_the_last_leg_exits_beyond_the_zone(last):
+  leg, parameters = _second_of_two_legs(last)
   over_zone = np.array([5.0, 0.3, parameters.alignment_height_m])
   leg._segment = trajectory.Hold(trajectory.rest(over_zone), 50.0)
   goal = leg._exit_move(50.0).goal.position
@@ -406,12 +413,7 @@ def test_an_opening_flown_before_is_judged_by_the_width_it_was_flown_with():
 def test_only_the_last_leg_counts_on_its_release_to_end_the_mission(last):
   # Near the time limit, a release that ends the mission may go on; one
   # with payloads still to fetch is refused while the landing fits.
-  calibration = quadcopter.MorphingQuadcopter().calibration()
-  parameters = planner_lib.PlannerParameters()
-  leg = relay.RelayLeg(calibration, parameters, relay.ZoneSlots(2, 0.6), 1,
-                       last=last)
-  leg.start(0.0, np.array([0.0, 0.0, 0.3]), planner_lib.MissionBrief(
-      pickup_xy_m=(2.0, 0.6), drop_xy_m=(5.0, 0.0), time_limit_s=120.0))
+  leg, parameters = _second_of_two_legs(last, time_limit_s=120.0)
   leg.payload = PayloadEstimate(
       position_xy_m=np.array([2.0, 0.6]), width_m=0.2, length_m=0.2,
       height_m=0.2, shape='box', yaw_rad=0.0, pixel_area=300.0)
